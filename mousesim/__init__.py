@@ -1,0 +1,3 @@
+"""mousesim: a MuJoCo micromouse simulator driven by real firmware logic."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,169 @@
+"""The command line: ``python -m mousesim COMMAND ...``.
+
+Exit status: 0 success, 1 the run finished but failed (or a maze is illegal),
+2 bad input or usage (one line on stderr naming the file and place), 130
+interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from . import maze as mazes
+from . import mazegen
+from .errors import InputError
+
+
+class UsageError(InputError):
+    def __init__(self, message: str):
+        super().__init__(None, None, message)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, as for any bad input
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``16``, ``32`` or ``WxH``."""
+    try:
+        if "x" in text.lower():
+            w, h = (int(v) for v in text.lower().split("x"))
+        else:
+            w = h = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size is N or WxH, not {text!r}") from None
+    if not (1 <= w <= mazes.MAX_SIZE and 1 <= h <= mazes.MAX_SIZE):
+        raise argparse.ArgumentTypeError(f"size {w}x{h} is outside 1x1..32x32")
+    return (w, h)
+
+
+def _maze_entry(path: str, maze: mazes.Maze) -> dict:
+    return {
+        "file": path,
+        "size": [maze.width, maze.height],
+        "start": list(maze.start),
+        "goal": [list(g) for g in maze.goals],
+        "shortest_path_cells": maze.shortest_path_length(),
+    }
+
+
+def cmd_maze_show(args) -> int:
+    maze = mazes.load(args.file)
+    path = maze.shortest_path()
+    print(mazes.format_text(maze, path or ()), end="")
+    if path is None:
+        print("no path from the start to the goal")
+    else:
+        print(f"shortest path: {len(path) - 1} cell moves (* marks it)")
+    return 0
+
+
+def cmd_maze_info(args) -> int:
+    entries = [_maze_entry(f, mazes.load(f)) for f in args.files]
+    if args.json:
+        print(json.dumps(entries, indent=2))
+    else:
+        for e in entries:
+            w, h = e["size"]
+            print(f"{e['file']}: {w}x{h}, start {tuple(e['start'])}, "
+                  f"{len(e['goal'])} goal cells, shortest path {e['shortest_path_cells']}")
+    return 0
+
+
+def cmd_maze_check(args) -> int:
+    illegal = 0
+    for f in args.files:
+        problems = mazegen.legality_problems(mazes.load(f))
+        if problems:
+            illegal += 1
+            for p in problems:
+                print(f"{f}: {p}")
+        else:
+            print(f"{f}: legal")
+    return 1 if illegal else 0
+
+
+def cmd_maze_convert(args) -> int:
+    maze = mazes.load(args.input)
+    try:
+        mazes.save(maze, args.output)
+    except ValueError as error:
+        raise InputError(args.output, None, str(error)) from None
+    return 0
+
+
+def cmd_maze_generate(args) -> int:
+    width, height = args.size
+    config = mazegen.GeneratorConfig(loops=args.loops, straightness=args.straightness)
+    try:
+        maze = mazegen.generate(args.seed, width, height, config)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    if args.output:
+        mazes.save(maze, args.output)
+    else:
+        print(mazes.format_text(maze), end="")
+    return 0
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in 0..1, not {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in 0..1, not {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="mousesim", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    maze = commands.add_parser("maze", help="read, check, convert and generate mazes")
+    maze_commands = maze.add_subparsers(dest="maze_command", required=True, parser_class=_Parser)
+    p = maze_commands.add_parser("show", help="print a maze and its shortest path")
+    p.add_argument("file")
+    p.set_defaults(func=cmd_maze_show)
+    p = maze_commands.add_parser("info", help="size, start, goal and shortest path of mazes")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.set_defaults(func=cmd_maze_info)
+    p = maze_commands.add_parser("check", help="say what makes mazes illegal (exit 1 if any is)")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.set_defaults(func=cmd_maze_check)
+    p = maze_commands.add_parser("convert", help="convert between .txt, .num and .maz")
+    p.add_argument("input")
+    p.add_argument("output")
+    p.set_defaults(func=cmd_maze_convert)
+    p = maze_commands.add_parser("generate", help="a seeded contest-legal maze")
+    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--size", type=parse_size, default=(16, 16), help="16, 32 or WxH")
+    p.add_argument("--loops", type=_fraction, default=mazegen.GeneratorConfig.loops,
+                   help="fraction of removable walls knocked out for loops (0..1)")
+    p.add_argument("--straightness", type=_fraction,
+                   default=mazegen.GeneratorConfig.straightness,
+                   help="probability that corridors keep their heading (0..1)")
+    p.add_argument("-o", "--output", help="file to write (.txt, .num, .maz); stdout if none")
+    p.set_defaults(func=cmd_maze_generate)
+
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.func(args)
+    except InputError as error:
+        print(f"mousesim: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mousesim: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
