@@ -109,6 +109,45 @@ def cmd_maze_generate(args) -> int:
     return 0
 
 
+def _load_sim_config(path):
+    from .config import load_tables
+    from .sim import SimConfig
+
+    return load_tables(path, {"sim": SimConfig})["sim"] if path else SimConfig()
+
+
+def cmd_world_export(args) -> int:
+    from . import world
+
+    maze = mazes.load(args.maze)
+    scale = world.scale_by_name(args.scale) if args.scale else None
+    built = world.build(maze, scale)
+    mazes.write_atomic(args.output, built.to_xml().encode())
+    print(f"wrote {args.output}: {built.scale.name} scale, {built.model.ngeom} geoms")
+    return 0
+
+
+def cmd_drive(args) -> int:
+    from .drive import drive
+
+    maze = mazes.load(args.maze)
+    config = _load_sim_config(args.config)
+    pwm = tuple(args.pwm)
+    for value in pwm:
+        if not -255 <= value <= 255:
+            raise UsageError(f"--pwm values are -255..255, not {value}")
+    if not args.seconds > 0:
+        raise UsageError(f"--seconds must be positive, not {args.seconds}")
+    result = drive(maze, pwm, args.seconds, config, seed=args.seed)
+    pose = result["pose"][-1] if result["pose"] else [float("nan")] * 3
+    print(f"{args.seconds:g} s at PWM {pwm[0]}/{pwm[1]}: pose x={pose[0]:.3f} m "
+          f"y={pose[1]:.3f} m yaw={pose[2]:.3f} rad, encoders {result['encoders'][-1]}, "
+          f"touches {result['touches_total']}")
+    if args.json:
+        mazes.write_atomic(args.json, json.dumps(result).encode())
+    return 0
+
+
 def _fraction(text: str) -> float:
     try:
         value = float(text)
@@ -150,6 +189,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="file to write (.txt, .num, .maz); stdout if none")
     p.set_defaults(func=cmd_maze_generate)
 
+    world = commands.add_parser("world", help="the MuJoCo world of a maze")
+    world_commands = world.add_subparsers(dest="world_command", required=True,
+                                          parser_class=_Parser)
+    p = world_commands.add_parser("export", help="write the compiled world as MJCF")
+    p.add_argument("--maze", required=True)
+    p.add_argument("--scale", choices=["classic", "halfsize"],
+                   help="maze scale (default: classic up to 16x16, half-size above)")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_world_export)
+
+    p = commands.add_parser("drive", help="open-loop driving at fixed PWM (system identification)")
+    p.add_argument("--maze", required=True)
+    p.add_argument("--pwm", type=int, nargs=2, required=True, metavar=("LEFT", "RIGHT"))
+    p.add_argument("--seconds", type=float, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--config", help="TOML file with a [sim] table")
+    p.add_argument("--json", help="write the time series here")
+    p.set_defaults(func=cmd_drive)
     return parser
 
 

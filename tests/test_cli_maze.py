@@ -16,7 +16,7 @@ LINES = GOOD.splitlines()
 def run(*args, cwd=None):
     return subprocess.run(
         [sys.executable, "-m", "mousesim", *map(str, args)],
-        capture_output=True, text=True, cwd=cwd, timeout=120,
+        capture_output=True, text=True, cwd=cwd, timeout=120, check=False,
     )
 
 

@@ -1,0 +1,180 @@
+"""Configuration as frozen dataclasses, loadable from TOML.
+
+A config file has one table per part, each key a field of that part's
+dataclass::
+
+    [sim]
+    motor_mismatch = 0.05
+    [sim.tof]
+    noise_scale = 2.0
+    [firmware]
+    base_pwm = 70
+
+Unknown keys, wrong types and out-of-range values are reported with the file
+and line, and the valid names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import sys
+import typing
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from .errors import InputError
+
+
+class ConfigError(InputError):
+    """A bad configuration file or value."""
+
+
+def _line_of(text: str, table: str, key: str) -> str | None:
+    """``"line N"`` of ``key`` inside ``[table]`` (best effort), for error messages."""
+    current = ""
+    for number, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        header = re.match(r"^\[([^\[\]]+)\]", stripped)
+        if header:
+            current = header.group(1).strip()
+            if current == f"{table}.{key}".strip("."):
+                return f"line {number}"
+            continue
+        if current == table and re.match(rf"^{re.escape(key)}\s*=", stripped):
+            return f"line {number}"
+    return None
+
+
+def _coerce(value: Any, kind: Any, name: str) -> Any:
+    origin = typing.get_origin(kind)
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{name} must be a number, not {value!r}")
+        return float(value)
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{name} must be a whole number, not {value!r}")
+        return value
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{name} must be true or false, not {value!r}")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{name} must be a string, not {value!r}")
+        return value
+    if origin is tuple:
+        args = typing.get_args(kind)
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"{name} must be a list, not {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(v, args[0], name) for v in value)
+        if len(value) != len(args):
+            raise ValueError(f"{name} must have {len(args)} items, not {len(value)}")
+        return tuple(_coerce(v, a, name) for v, a in zip(value, args))
+    if origin is typing.Union or str(origin) == "<class 'types.UnionType'>":
+        args = [a for a in typing.get_args(kind) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(value, args[0], name)
+    return value
+
+
+def from_dict(cls, data: dict, *, path=None, text: str = "", table: str = ""):
+    """Build the frozen dataclass ``cls`` from a TOML table, validating every key."""
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    kwargs = {}
+    for key, value in data.items():
+        where = _line_of(text, table, key)
+        if key not in fields:
+            valid = ", ".join(sorted(fields))
+            raise ConfigError(path, where, f"unknown key {key!r} in [{table}]; valid: {valid}")
+        kind = hints[key]
+        if dataclasses.is_dataclass(kind):
+            if not isinstance(value, dict):
+                raise ConfigError(path, where, f"[{table}.{key}] must be a table")
+            kwargs[key] = from_dict(kind, value, path=path, text=text, table=f"{table}.{key}")
+            continue
+        try:
+            kwargs[key] = _coerce(value, kind, f"{table}.{key}")
+        except ValueError as error:
+            raise ConfigError(path, where, str(error)) from None
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as error:
+        bad = next((k for k in data if k in str(error)), "")
+        raise ConfigError(path, _line_of(text, table, bad) if bad else None,
+                          f"[{table}] {error}") from None
+
+
+def read_toml(path: str | Path) -> tuple[dict, str]:
+    """The parsed TOML file and its text; errors name the file and line."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(path, None, f"cannot read the config: {error}") from None
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as error:
+        message = str(error)
+        match = re.search(r"\(at line (\d+), column (\d+)\)", message)
+        where = f"line {match.group(1)}, column {match.group(2)}" if match else None
+        message = re.sub(r"\s*\(at line \d+, column \d+\)", "", message)
+        raise ConfigError(path, where, f"not valid TOML: {message}") from None
+
+
+def to_toml(tables: dict[str, Any]) -> str:
+    """TOML text for ``{table name: dataclass instance}``, nested dataclasses as sub-tables."""
+    out: list[str] = []
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (tuple, list)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"cannot write {v!r} to TOML")
+
+    def table(name: str, obj: Any) -> None:
+        out.append(f"[{name}]")
+        nested = []
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if dataclasses.is_dataclass(v):
+                nested.append((f"{name}.{f.name}", v))
+            elif v is not None:
+                out.append(f"{f.name} = {value(v)}")
+        out.append("")
+        for sub_name, sub in nested:
+            table(sub_name, sub)
+
+    for name, obj in tables.items():
+        table(name, obj)
+    return "\n".join(out)
+
+
+def load_tables(path: str | Path, tables: dict[str, type]) -> dict[str, Any]:
+    """Read a TOML config file into ``{table: dataclass}``; a missing table gets defaults."""
+    data, text = read_toml(path)
+    unknown = sorted(set(data) - set(tables))
+    if unknown:
+        raise ConfigError(path, _line_of(text, unknown[0], ""),
+                          f"unknown table [{unknown[0]}]; valid: {', '.join(tables)}")
+    out = {}
+    for name, cls in tables.items():
+        table = data.get(name, {})
+        if not isinstance(table, dict):
+            raise ConfigError(path, None, f"{name} must be a table [{name}]")
+        out[name] = from_dict(cls, table, path=path, text=text, table=name)
+    return out

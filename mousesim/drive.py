@@ -1,0 +1,45 @@
+"""Open-loop driving for system identification: fixed PWM, recorded time series."""
+
+from __future__ import annotations
+
+from controllers.hal import Command
+
+from .maze import Maze
+from .sim import SimConfig, Simulator
+
+
+def drive(maze: Maze, pwm: tuple[int, int], seconds: float, config: SimConfig | None = None,
+          seed: int = 0, progress=None) -> dict:
+    """Drive at fixed PWM for ``seconds``; time series at the control period.
+
+    Pose is ground truth in the maze frame (m, rad); encoders in counts; wheel
+    speeds in rad/s; ToF readings in mm as the firmware would see them;
+    ``touches`` the running count of wall contacts.
+    """
+    sim = Simulator(maze, config, seed=seed)
+    command = Command(pwm_left=pwm[0], pwm_right=pwm[1])
+    periods = round(seconds / sim.config.control_period_s)
+    series = {"t_s": [], "pose": [], "encoders": [], "wheel_speed_rad_s": [],
+              "tof_mm": {name: [] for name in sim.tof_names}, "touches": []}
+    for _ in range(periods):
+        readings = sim.step(command)
+        truth = sim.truth()
+        series["t_s"].append(round(truth.t_s, 6))
+        series["pose"].append([truth.x, truth.y, truth.yaw])
+        series["encoders"].append(list(readings.encoders))
+        series["wheel_speed_rad_s"].append(list(truth.wheel_speed))
+        for name, value in readings.tof_mm.items():
+            series["tof_mm"][name].append(value)
+        series["touches"].append(sim.touches)
+        if progress is not None:
+            progress(truth.t_s)
+    return {
+        "maze": maze.name,
+        "pwm": list(pwm),
+        "seconds": seconds,
+        "seed": seed,
+        "control_period_s": sim.config.control_period_s,
+        "motor_factors": list(sim.motor_factors),
+        "touches_total": sim.touches,
+        **series,
+    }

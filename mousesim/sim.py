@@ -1,0 +1,399 @@
+"""The simulator: physics stepping, the motor driver, and the sensor models.
+
+One :meth:`Simulator.step` is one control period: the firmware's PWM goes
+through the motor driver (battery voltage times duty, per-motor mismatch) to
+MuJoCo's ``dcmotor`` actuators, physics runs ``control_period / physics_period``
+steps, and the sensor models turn MuJoCo's readouts into what the real parts
+report (:class:`controllers.Readings`): ToF in whole millimetres with the
+datasheet noise, range limits, out-of-range code, update period and hold;
+encoder counts quantized at the real resolution; the SW41 button.
+
+Ground truth (pose, velocity, cell, touches) is for the runner and the
+recorder only, never for the firmware.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
+
+from .maze import Maze
+from .world import MAZE_BODY, TOF_SENSORS, WALL_GROUP, MazeScale, World, build
+
+
+@dataclass(frozen=True, kw_only=True)
+class ToFPart:
+    """A time-of-flight part's datasheet figures (ST VL53L0X and VL6180X)."""
+
+    name: str
+    min_range_m: float
+    """Below this the part is unreliable: noise grows and readings drop out."""
+    max_range_m: float
+    """Beyond this the part reads its out-of-range code."""
+    update_period_s: float
+    """Ranging period (timing budget) between new readings."""
+    sigma_fraction: float
+    """Standard deviation of the noise as a fraction of the distance."""
+    sigma_floor_m: float
+    """Smallest standard deviation of the noise."""
+    field_of_view_rad: float
+    """Full cone angle of the emitter."""
+
+    @property
+    def out_of_range_mm(self) -> int:
+        return TOF_OUT_OF_RANGE_MM[self.name]
+
+
+# VL53L0X: up to 2 m, ±3 % below 1.2 m taken as 2 sigma, 33 ms default timing
+# budget, 25° field of view; unreliable below about 30 mm.
+VL53L0X = ToFPart(name="vl53l0x", min_range_m=0.030, max_range_m=2.0, update_period_s=0.033,
+                  sigma_fraction=0.015, sigma_floor_m=0.001,
+                  field_of_view_rad=math.radians(25))
+# VL6180X: 0 to 100 mm guaranteed, about 200 mm in good light, 1 mm resolution,
+# 20 to 30 ms per ranging; ±2 mm typical taken as sigma beyond 100 mm doubled.
+VL6180X = ToFPart(name="vl6180x", min_range_m=0.005, max_range_m=0.200, update_period_s=0.025,
+                  sigma_fraction=0.01, sigma_floor_m=0.0015,
+                  field_of_view_rad=math.radians(25))
+TOF_PARTS = {p.name: p for p in (VL53L0X, VL6180X)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ToFConfig:
+    """Time-of-flight sensor models."""
+
+    sensors: tuple[str, ...] = ("front", "left", "right")
+    """Which ToF sensors the mouse carries: any of front, left, right, front_left, front_right."""
+    front_part: str = "vl53l0x"
+    """Part of the front sensor (vl53l0x or vl6180x)."""
+    side_part: str = "vl6180x"
+    """Part of the side and diagonal sensors."""
+    noise_scale: float = 1.0
+    """Multiplier on the datasheet noise (0 = noiseless)."""
+    bias_mm: float = 0.0
+    """Constant offset added to every reading (mm), as an uncalibrated part has."""
+    dropout_probability: float = 0.0
+    """Chance that a new reading is lost and reads out of range."""
+    rays: int = 1
+    """Rays per sensor: 1 along the axis, or 5 (axis and four at the edge of the cone);
+    the reading is the nearest hit, as the part reports the strongest near return."""
+
+    def __post_init__(self) -> None:
+        for name in self.sensors:
+            if name not in TOF_SENSORS:
+                raise ValueError(f"unknown ToF sensor {name!r}; valid: {', '.join(TOF_SENSORS)}")
+        for part in (self.front_part, self.side_part):
+            if part not in TOF_PARTS:
+                raise ValueError(f"unknown ToF part {part!r}; valid: {', '.join(TOF_PARTS)}")
+        if self.noise_scale < 0:
+            raise ValueError(f"noise_scale must be 0 or more, not {self.noise_scale}")
+        if not 0 <= self.dropout_probability <= 1:
+            raise ValueError(f"dropout_probability must be within 0..1, not {self.dropout_probability}")
+        if self.rays not in (1, 5):
+            raise ValueError(f"rays must be 1 or 5, not {self.rays}")
+
+    def part(self, sensor: str) -> ToFPart:
+        return TOF_PARTS[self.front_part if sensor == "front" else self.side_part]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimConfig:
+    """The simulated mouse and its imperfections. Every random draw comes from ``seed``."""
+
+    physics_period_s: float = 0.0005
+    """MuJoCo timestep (s)."""
+    control_period_s: float = 0.002
+    """Firmware loop period (s); a whole multiple of the physics period."""
+    battery_voltage: float = 7.4
+    """Battery voltage (V) that full PWM puts across a motor (2S LiPo, nominal)."""
+    motor_mismatch: float = 0.03
+    """Standard deviation of each motor's drive factor (0 = identical motors): the spread
+    of no-load speed and stall torque between two motors of one type, both in proportion,
+    modelled as a factor on the voltage the motor sees."""
+    encoder_counts_per_rev: int = 12
+    """Encoder counts per motor-shaft revolution (quadrature edges)."""
+    tyre_friction: float = 1.5
+    """Sliding friction coefficient of the tyres on the maze floor."""
+    scale: str = ""
+    """Maze scale, "classic" or "halfsize"; empty for the default by maze size."""
+    tof: ToFConfig = field(default_factory=ToFConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("physics_period_s", "control_period_s", "battery_voltage", "tyre_friction"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, not {getattr(self, name)}")
+        ratio = self.control_period_s / self.physics_period_s
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"control_period_s ({self.control_period_s}) must be a whole multiple of"
+                f" physics_period_s ({self.physics_period_s})")
+        if not 0 <= self.motor_mismatch < 0.5:
+            raise ValueError(f"motor_mismatch must be within 0..0.5, not {self.motor_mismatch}")
+        if self.encoder_counts_per_rev < 1:
+            raise ValueError("encoder_counts_per_rev must be 1 or more")
+        if self.scale not in ("", "classic", "halfsize"):
+            raise ValueError(f"scale must be classic or halfsize, not {self.scale!r}")
+
+    @property
+    def steps_per_control(self) -> int:
+        return round(self.control_period_s / self.physics_period_s)
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Where the mouse really is: for the runner and the recorder, never the firmware."""
+
+    t_s: float
+    x: float
+    """Maze frame (m)."""
+    y: float
+    yaw: float
+    """Heading (rad, 0 = east, pi/2 = north)."""
+    speed: float
+    """Forward speed (m/s)."""
+    yaw_rate: float
+    """Rotation rate (rad/s, positive anticlockwise)."""
+    cell: tuple[int, int]
+    wheel_speed: tuple[float, float]
+    """Left and right wheel angular speeds (rad/s)."""
+
+
+class PhysicsWarning(RuntimeError):
+    """MuJoCo reported an instability or a limit."""
+
+
+class Simulator:
+    """The mouse in a maze world, stepped one control period at a time."""
+
+    def __init__(self, maze: Maze, config: SimConfig | None = None, *, seed: int = 0,
+                 world: World | None = None):
+        self.config = config = config or SimConfig()
+        self.seed = seed
+        if world is None:
+            from .world import scale_by_name
+
+            world = build(maze, scale_by_name(config.scale) if config.scale else None)
+        self.world = world
+        self.maze = maze
+        self.model = model = world.model
+        model.opt.timestep = config.physics_period_s
+        self.scale: MazeScale = world.scale
+        self.data = mujoco.MjData(model)
+        self._rng = np.random.default_rng(seed)
+
+        self._actuators = [model.actuator(f"motor_{s}").id for s in ("left", "right")]
+        self._wheel_joints = [model.joint(f"wheel_{s}") for s in ("left", "right")]
+        self._wheel_qpos = [int(j.qposadr[0]) for j in self._wheel_joints]
+        self._wheel_dof = [int(j.dofadr[0]) for j in self._wheel_joints]
+        self.gear = float(model.actuator_gear[self._actuators[0], 0])
+        self.wheel_radius = float(model.geom("wheel_left_tyre").size[0])
+        self.track = float(abs(model.body("wheel_left").pos[1] - model.body("wheel_right").pos[1]))
+        self.counts_per_wheel_rev = config.encoder_counts_per_rev * self.gear
+        # Seeded imperfections, drawn once per run.
+        self.motor_factors = tuple(
+            float(1.0 + config.motor_mismatch * self._rng.standard_normal()) for _ in range(2))
+        for side in ("left", "right"):
+            model.geom(f"wheel_{side}_tyre").friction[0] = config.tyre_friction
+
+        self._mouse_body = model.body("mouse").id
+        self._root_qpos = int(model.joint("mouse_root").qposadr[0])
+        self._root_dof = int(model.joint("mouse_root").dofadr[0])
+        maze_body = model.body(MAZE_BODY).id
+        floor = model.geom("floor").id
+        self._wall_geoms = np.array(
+            [g for g in range(model.ngeom) if model.geom_bodyid[g] == maze_body and g != floor])
+        mouse_bodies = {b for b in range(model.nbody) if model.body_rootid[b] == self._mouse_body}
+        self._mouse_geoms = np.array(
+            [g for g in range(model.ngeom) if model.geom_bodyid[g] in mouse_bodies])
+        self._ray_groups = np.zeros(6, dtype=np.uint8)
+        self._ray_groups[WALL_GROUP] = 1
+
+        # ToF sensors: site ids, parts, phase of their ranging cycle, held values.
+        self.tof_names = config.tof.sensors
+        self._tof_sites = [model.site(f"tof_{n}").id for n in self.tof_names]
+        self._tof_sensor_adr = [int(model.sensor(f"tof_{n}").adr[0]) for n in self.tof_names]
+        self._tof_parts = [config.tof.part(n) for n in self.tof_names]
+        self._tof_next = [float(self._rng.uniform(0, p.update_period_s)) for p in self._tof_parts]
+        self._tof_mm = {n: p.out_of_range_mm for n, p in zip(self.tof_names, self._tof_parts)}
+        self._tof_true_m = {n: math.nan for n in self.tof_names}
+        self._cone = self._cone_directions(config.tof.rays)
+
+        self.touches = 0
+        self._touching = False
+        self.button_until_s = -1.0
+        self.physics_steps = 0
+        self.command = Command()
+        self.reset()
+
+    # -- state ---------------------------------------------------------------
+
+    def reset(self) -> None:
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("home").id)
+        mujoco.mj_forward(self.model, self.data)
+        self._update_tof(force=True)
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    def press_button(self, duration_s: float = 0.1) -> None:
+        """SW41 reads pressed for the next ``duration_s`` of simulated time."""
+        self.button_until_s = self.time_s + duration_s
+
+    # -- stepping ------------------------------------------------------------
+
+    def step(self, command: Command) -> Readings:
+        """Apply ``command`` for one control period; return the readings at its end."""
+        self.command = command
+        battery = self.config.battery_voltage
+        for actuator, factor, pwm in zip(self._actuators, self.motor_factors,
+                                         (command.pwm_left, command.pwm_right)):
+            self.data.ctrl[actuator] = battery * factor * pwm / PWM_MAX
+        for _ in range(self.config.steps_per_control):
+            mujoco.mj_step(self.model, self.data)
+        self.physics_steps += self.config.steps_per_control
+        self._check_warnings()
+        self._count_touch()
+        self._update_tof()
+        return self.readings()
+
+    def readings(self) -> Readings:
+        """What the firmware sees now."""
+        return Readings(
+            t_ms=round(self.data.time * 1000),
+            tof_mm=dict(self._tof_mm),
+            encoders=self.encoder_counts(),
+            button=self.time_s < self.button_until_s,
+        )
+
+    def encoder_counts(self) -> tuple[int, int]:
+        """Quadrature counts of each wheel: the wheel angle at the encoder's resolution."""
+        per_rad = self.counts_per_wheel_rev / (2 * math.pi)
+        q = self.data.qpos
+        return (math.floor(q[self._wheel_qpos[0]] * per_rad + 1e-9),
+                math.floor(q[self._wheel_qpos[1]] * per_rad + 1e-9))
+
+    def _check_warnings(self) -> None:
+        warnings = self.data.warning
+        for kind in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+                     mujoco.mjtWarning.mjWARN_BADQPOS):
+            if warnings[kind].number:
+                raise PhysicsWarning(
+                    f"MuJoCo warning {kind.name} at t={warnings[kind].lastinfo}: unstable physics")
+
+    def _count_touch(self) -> None:
+        # Sampled once per control period: a touch is a contact episode, and
+        # episodes last far longer than one period.
+        ncon = self.data.ncon
+        touching = False
+        if ncon > 4:
+            pairs = self.data.contact.geom[:ncon]
+            touching = bool(np.any(np.isin(pairs, self._wall_geoms).any(axis=1)
+                                   & np.isin(pairs, self._mouse_geoms).any(axis=1)))
+        elif ncon:
+            pairs = self.data.contact.geom[:ncon]
+            touching = bool(np.isin(pairs, self._wall_geoms).any())
+        if touching and not self._touching:
+            self.touches += 1
+        self._touching = touching
+
+    # -- ToF -----------------------------------------------------------------
+
+    @staticmethod
+    def _cone_directions(rays: int) -> np.ndarray:
+        """Ray directions in the site frame (+z is the sensor axis)."""
+        if rays == 1:
+            return np.array([[0.0, 0.0, 1.0]])
+        half = VL53L0X.field_of_view_rad / 2
+        s, c = math.sin(half), math.cos(half)
+        return np.array([[0, 0, 1], [s, 0, c], [-s, 0, c], [0, s, c], [0, -s, c]], dtype=float)
+
+    def _true_range(self, index: int) -> float:
+        """Distance (m) from the sensor to the nearest wall along its rays, or inf."""
+        if len(self._cone) == 1:
+            value = float(self.data.sensordata[self._tof_sensor_adr[index]])
+            return math.inf if value < 0 else value
+        site = self._tof_sites[index]
+        origin = self.data.site_xpos[site]
+        frame = self.data.site_xmat[site].reshape(3, 3)
+        geom = np.zeros(1, dtype=np.int32)
+        best = math.inf
+        for direction in self._cone:
+            dist = mujoco.mj_ray(self.model, self.data, origin, frame @ direction,
+                                 self._ray_groups, 1, self._mouse_body, geom)
+            if dist >= 0:
+                best = min(best, dist)
+        return best
+
+    def _update_tof(self, force: bool = False) -> None:
+        now = self.time_s
+        tof = self.config.tof
+        for i, (name, part) in enumerate(zip(self.tof_names, self._tof_parts)):
+            if not force and now < self._tof_next[i]:
+                continue  # the part holds its last reading between rangings
+            self._tof_next[i] = max(self._tof_next[i] + part.update_period_s, now)
+            true = self._true_range(i)
+            self._tof_true_m[name] = true
+            self._tof_mm[name] = self._tof_model(true, part, tof)
+
+    def _tof_model(self, true_m: float, part: ToFPart, tof: ToFConfig) -> int:
+        """What the part reports (mm) for a true distance (m)."""
+        rng = self._rng
+        if true_m > part.max_range_m:
+            return part.out_of_range_mm
+        dropout = tof.dropout_probability
+        sigma = max(part.sigma_floor_m, part.sigma_fraction * true_m)
+        if true_m < part.min_range_m:
+            # Too close: the return saturates; readings scatter and often drop out.
+            closeness = 1 - true_m / part.min_range_m
+            sigma += 0.01 * closeness
+            dropout = max(dropout, 0.5 * closeness)
+        if dropout and rng.random() < dropout:
+            return part.out_of_range_mm
+        reading = true_m + tof.noise_scale * sigma * rng.standard_normal() + tof.bias_mm / 1000
+        return int(min(max(round(reading * 1000), 0), part.out_of_range_mm))
+
+    # -- ground truth ----------------------------------------------------------
+
+    def truth(self) -> GroundTruth:
+        q = self.data.qpos[self._root_qpos:self._root_qpos + 7]
+        v = self.data.qvel[self._root_dof:self._root_dof + 6]
+        w, _, _, z = q[3:7]
+        yaw = 2 * math.atan2(z, w)
+        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+        speed = v[0] * math.cos(yaw) + v[1] * math.sin(yaw)
+        c = self.scale.cell
+        return GroundTruth(
+            t_s=self.time_s, x=float(q[0]), y=float(q[1]), yaw=yaw, speed=float(speed),
+            yaw_rate=float(v[5]),
+            cell=(int(math.floor(q[0] / c)), int(math.floor(q[1] / c))),
+            wheel_speed=(float(self.data.qvel[self._wheel_dof[0]]),
+                         float(self.data.qvel[self._wheel_dof[1]])),
+        )
+
+    def true_tof_m(self) -> dict[str, float]:
+        """The true distances behind the last readings (m, inf for no hit)."""
+        return dict(self._tof_true_m)
+
+    def predicted_wheel_speed(self, pwm: int, side: int = 0) -> float:
+        """Steady unloaded wheel speed (rad/s) for a PWM duty, from the motor model.
+
+        ``dcmotor``: torque at the wheel ``G K / R (V - G K w)``; at steady state it
+        balances the joint's dry friction and viscous damping.
+        """
+        m = self.model
+        actuator = self._actuators[side]
+        r_ohm, k = m.actuator_gainprm[actuator, 0], m.actuator_gainprm[actuator, 1]
+        g = self.gear
+        dof = self._wheel_dof[side]
+        volts = self.config.battery_voltage * self.motor_factors[side] * abs(pwm) / PWM_MAX
+        stall = g * k / r_ohm * volts
+        friction = m.dof_frictionloss[dof]
+        if stall <= friction:
+            return 0.0
+        emf_damping = (g * k) ** 2 / r_ohm
+        return math.copysign((stall - friction) / (emf_damping + m.dof_damping[dof]), pwm)

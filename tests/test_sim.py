@@ -1,0 +1,211 @@
+"""Physics checked against the motor model, the geometry and the ground truth."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.hal import Command
+from helpers import encoder_distance, open_maze, run_pwm
+from mousesim import config as cfg
+from mousesim import mazegen
+from mousesim.sim import SimConfig, Simulator, ToFConfig, VL53L0X
+
+
+@pytest.mark.parametrize("pwm", [40, 120, 255])
+def test_steady_wheel_speed_matches_the_motor_model(pwm):
+    sim = Simulator(open_maze(), SimConfig(motor_mismatch=0.0))
+    sim.model.opt.gravity[:] = 0  # wheels in the air: no load but the gearbox's
+    sim.data.qpos[2] += 0.05
+    run_pwm(sim, pwm, pwm, 1.5)
+    predicted = sim.predicted_wheel_speed(pwm)
+    for speed in sim.truth().wheel_speed:
+        assert speed == pytest.approx(predicted, rel=0.05)
+    # and against the datasheet line: no-load 16 000 rpm at the motor at 6 V
+    volts = 7.4 * pwm / 255
+    assert predicted < volts / 6 * 16000 * 2 * math.pi / 60 / 20
+
+
+def test_equal_pwm_veers_with_mismatch_and_not_without():
+    def heading_change(mismatch, seed):
+        sim = Simulator(open_maze(), SimConfig(motor_mismatch=mismatch), seed=seed)
+        run_pwm(sim, 60, 60, 1.5)
+        truth = sim.truth()
+        assert sim.touches == 0
+        return math.degrees(truth.yaw - math.pi / 2), sim.motor_factors
+
+    straight, _ = heading_change(0.0, 1)
+    assert abs(straight) < 0.5
+    veer, factors = heading_change(0.03, 1)
+    assert abs(factors[0] - factors[1]) > 0.01
+    assert abs(veer) > 3
+    # the faster motor's side runs ahead: a stronger right motor turns left (+yaw)
+    assert math.copysign(1, veer) == math.copysign(1, factors[1] - factors[0])
+
+
+def wall_distance_ahead(sim, name):
+    """Distance (m) from a ToF site to the first wall along its axis, from the maze geometry."""
+    maze, c, t = sim.maze, sim.scale.cell, sim.scale.wall_thickness
+    site = sim.model.site(f"tof_{name}").id
+    origin = sim.data.site_xpos[site].copy()
+    direction = sim.data.site_xmat[site].reshape(3, 3)[:, 2]
+    best = math.inf
+    for y, row in enumerate(maze.horizontal):
+        for x, wall in enumerate(row):
+            if wall and abs(direction[1]) > 1e-9:
+                face = y * c - math.copysign(t / 2, direction[1])
+                s = (face - origin[1]) / direction[1]
+                hit = origin[0] + s * direction[0]
+                if s > 0 and x * c - t / 2 <= hit <= (x + 1) * c + t / 2:
+                    best = min(best, s)
+    for x, col in enumerate(maze.vertical):
+        for y, wall in enumerate(col):
+            if wall and abs(direction[0]) > 1e-9:
+                face = x * c - math.copysign(t / 2, direction[0])
+                s = (face - origin[0]) / direction[0]
+                hit = origin[1] + s * direction[1]
+                if s > 0 and y * c - t / 2 <= hit <= (y + 1) * c + t / 2:
+                    best = min(best, s)
+    return best
+
+
+@pytest.mark.parametrize("pose", [(0.09, 0.09, 90), (0.5, 0.3, 0), (0.7, 1.1, 200), (1.0, 0.2, -60)])
+def test_tof_matches_the_geometry(pose):
+    sim = Simulator(open_maze(), SimConfig(tof=ToFConfig(
+        sensors=("front", "left", "right", "front_left", "front_right"))), seed=7)
+    x, y, yaw = pose
+    q = sim.data.qpos
+    q[0], q[1] = x, y
+    q[3:7] = [math.cos(math.radians(yaw) / 2), 0, 0, math.sin(math.radians(yaw) / 2)]
+    mujoco.mj_forward(sim.model, sim.data)
+    sim._update_tof(force=True)
+    readings = sim.readings()
+    for name, part in zip(sim.tof_names, sim._tof_parts):
+        expected = wall_distance_ahead(sim, name)
+        if expected > part.max_range_m:
+            assert readings.tof_mm[name] == part.out_of_range_mm, name
+            continue
+        sigma = max(part.sigma_floor_m, part.sigma_fraction * expected)
+        assert abs(readings.tof_mm[name] / 1000 - expected) < 4 * sigma + 0.0005, name
+
+
+def test_tof_update_period_and_hold():
+    sim = Simulator(open_maze(), SimConfig(), seed=2)
+    values, changes = [], 0
+    for _ in range(500):  # 1 s
+        r = sim.step(Command(pwm_left=60, pwm_right=60))
+        if values and r.tof_mm["front"] != values[-1]:
+            changes += 1
+        values.append(r.tof_mm["front"])
+    # a new front reading every 33 ms at most: 30 in one second
+    assert 15 <= changes <= 1 / VL53L0X.update_period_s + 1
+
+
+def test_tof_out_of_range_code_and_dropouts():
+    sim = Simulator(open_maze(16, 16), SimConfig(tof=ToFConfig(dropout_probability=1.0)))
+    assert sim.readings().tof_mm == {"front": 8190, "left": 255, "right": 255}
+    sim = Simulator(open_maze(16, 16), SimConfig())
+    # 16 cells ahead, far beyond the side part's 200 mm: the side reads its code
+    assert sim.readings().tof_mm["left"] < 255  # the start wall is near
+    sim.data.qpos[0] += 0.5
+    mujoco.mj_forward(sim.model, sim.data)
+    sim._update_tof(force=True)
+    assert sim.readings().tof_mm["left"] == 255
+
+
+def test_encoders_match_truth_at_search_speed():
+    sim = Simulator(open_maze(), SimConfig(motor_mismatch=0.0), seed=3)
+    readings = run_pwm(sim, 70, 70, 1.0)
+    truth = sim.truth()
+    true_distance = math.hypot(truth.x - 0.09, truth.y - 0.09)
+    assert 0.4 > truth.speed > 0.3  # about search speed
+    assert encoder_distance(sim, readings) == pytest.approx(true_distance, rel=0.02)
+
+
+def test_full_pwm_from_standstill_slips():
+    sim = Simulator(open_maze(), SimConfig(motor_mismatch=0.0), seed=3)
+    readings = run_pwm(sim, 255, 255, 0.2)
+    truth = sim.truth()
+    true_distance = math.hypot(truth.x - 0.09, truth.y - 0.09)
+    assert encoder_distance(sim, readings) > 1.1 * true_distance
+
+
+def test_encoder_resolution():
+    sim = Simulator(open_maze(), SimConfig(encoder_counts_per_rev=12))
+    assert sim.counts_per_wheel_rev == 12 * 20
+    sim.data.qpos[sim._wheel_qpos[0]] = 2 * math.pi * 1.5
+    sim.data.qpos[sim._wheel_qpos[1]] = -2 * math.pi / 240 * 0.5
+    assert sim.encoder_counts() == (360, -1)
+
+
+def test_touch_counted_once_per_contact_episode():
+    sim = Simulator(open_maze(2, 2), SimConfig(motor_mismatch=0.0))
+    run_pwm(sim, 60, 60, 1.5)  # into the north wall and stay there
+    assert sim.touches == 1
+    run_pwm(sim, -60, -60, 0.5)  # back off
+    run_pwm(sim, 60, 60, 1.0)  # and hit it again
+    assert sim.touches == 2
+
+
+def test_same_seed_is_bit_for_bit():
+    def trace(seed):
+        sim = Simulator(mazegen.generate(6), SimConfig(), seed=seed)
+        out = []
+        for i in range(400):
+            r = sim.step(Command(pwm_left=50 + i % 30, pwm_right=60))
+            out.append((r.t_ms, tuple(r.tof_mm.values()), r.encoders, sim.data.qpos.tobytes()))
+        return out
+
+    assert trace(4) == trace(4)
+    assert trace(4) != trace(5)
+
+
+def test_button():
+    sim = Simulator(open_maze(2, 2))
+    assert not sim.readings().button
+    sim.press_button(0.01)
+    assert sim.step(Command()).button
+    run_pwm(sim, 0, 0, 0.02)
+    assert not sim.readings().button
+
+
+def test_config_validation_and_toml(tmp_path):
+    with pytest.raises(ValueError, match="whole multiple"):
+        SimConfig(control_period_s=0.0015, physics_period_s=0.001)
+    with pytest.raises(ValueError, match="valid: front"):
+        ToFConfig(sensors=("back",))
+    path = tmp_path / "c.toml"
+    path.write_text("[sim]\nmotor_mismatch = 0.1\n\n[sim.tof]\nrays = 5\nnoise_scale = 0\n")
+    loaded = cfg.load_tables(path, {"sim": SimConfig})["sim"]
+    assert loaded.motor_mismatch == 0.1 and loaded.tof.rays == 5 and loaded.tof.noise_scale == 0
+    round_trip = tmp_path / "d.toml"
+    round_trip.write_text(cfg.to_toml({"sim": loaded}))
+    assert cfg.load_tables(round_trip, {"sim": SimConfig})["sim"] == loaded
+    path.write_text("[sim]\nmotor_mismatch = 0.1\nbattery = 3\n")
+    with pytest.raises(cfg.ConfigError, match=r"line 3.*unknown key 'battery'.*battery_voltage"):
+        cfg.load_tables(path, {"sim": SimConfig})
+    path.write_text("[sim]\n\nmotor_mismatch = 0.9\n")
+    with pytest.raises(cfg.ConfigError, match=r"line 3.*motor_mismatch"):
+        cfg.load_tables(path, {"sim": SimConfig})
+    path.write_text("[sim]\nmotor_mismatch = 'x'\n")
+    with pytest.raises(cfg.ConfigError, match=r"line 2.*number"):
+        cfg.load_tables(path, {"sim": SimConfig})
+    path.write_text("[sim\n")
+    with pytest.raises(cfg.ConfigError, match=r"line 1.*TOML"):
+        cfg.load_tables(path, {"sim": SimConfig})
+
+
+def test_five_ray_cone_sees_a_wall_the_axis_misses():
+    """A cone catches a post just off the axis; a single ray does not."""
+    maze = open_maze(3, 3)
+    one = Simulator(maze, SimConfig(tof=ToFConfig(rays=1, noise_scale=0)))
+    five = Simulator(maze, SimConfig(tof=ToFConfig(rays=5, noise_scale=0)))
+    for sim in (one, five):
+        q = sim.data.qpos
+        q[0], q[1] = 0.27, 0.18 + 0.012  # facing east, just beside a wall line
+        q[3:7] = [1, 0, 0, 0]
+        mujoco.mj_forward(sim.model, sim.data)
+        sim._update_tof(force=True)
+    assert five.readings().tof_mm["left"] <= one.readings().tof_mm["left"]
+    assert np.isfinite(list(five.true_tof_m().values())).any()

@@ -1,0 +1,74 @@
+import mujoco
+import numpy as np
+import pytest
+
+from helpers import open_maze
+from mousesim import mazegen, world
+from mousesim.maze import Maze
+
+
+def test_wall_runs_merge_collinear_walls():
+    maze = open_maze(5, 3)
+    runs = world.wall_runs(maze)
+    # the closed boundary is four runs: one per side
+    assert sorted(runs) == [("h", 0, 0, 4), ("h", 3, 0, 4), ("v", 0, 0, 2), ("v", 5, 0, 2)]
+    # every interior post of an open maze is bare
+    assert len(world.bare_posts(maze)) == 4 * 2
+
+
+def test_runs_cover_every_wall_exactly_once():
+    maze = mazegen.generate(9)
+    covered = {}
+    for axis, line, first, last in world.wall_runs(maze):
+        for i in range(first, last + 1):
+            covered[(axis, line, i)] = covered.get((axis, line, i), 0) + 1
+    expected = {("h", y, x) for y, row in enumerate(maze.horizontal) for x, w in enumerate(row) if w}
+    expected |= {("v", x, y) for x, col in enumerate(maze.vertical) for y, w in enumerate(col) if w}
+    assert set(covered) == expected and set(covered.values()) == {1}
+
+
+def test_wall_geometry_to_the_rules():
+    maze = mazegen.generate(3)
+    built = world.build(maze)
+    m = built.model
+    walls = [i for i in range(m.ngeom) if m.geom(i).name.startswith(("wall_", "post_"))]
+    assert len(walls) == len(world.wall_runs(maze)) + len(world.bare_posts(maze))
+    for i in walls:
+        size = m.geom_size[i]
+        assert min(size[:2]) == pytest.approx(0.006)  # 12 mm thick
+        assert size[2] == pytest.approx(0.025)  # 50 mm high
+    south = m.geom("wall_h0_0_15")
+    assert south.pos[0] == pytest.approx(8 * 0.18) and south.size[0] == pytest.approx(
+        (16 * 0.18 + 0.012) / 2)
+
+
+def test_default_and_overridden_scale():
+    assert world.build(mazegen.generate(1, 16)).scale is world.CLASSIC
+    assert world.build(mazegen.generate(1, 32)).scale is world.HALF_SIZE
+    built = world.build(mazegen.generate(1, 16), world.HALF_SIZE)
+    assert built.model.geom("wall_h0_0_15").size[2] == pytest.approx(0.0125)
+    # the half-size mouse fits: narrower than the 84 mm passage
+    d = mujoco.MjData(built.model)
+    mujoco.mj_resetDataKeyframe(built.model, d, 0)
+    mujoco.mj_forward(built.model, d)
+    width = abs(d.xpos[built.model.body("wheel_left").id][1]
+                - d.xpos[built.model.body("wheel_right").id][1]) + 2 * 0.002
+    assert width < 0.090 - 0.006
+
+
+def test_mouse_starts_centred_facing_north():
+    built = world.build(mazegen.generate(4))
+    d = mujoco.MjData(built.model)
+    mujoco.mj_resetDataKeyframe(built.model, d, 0)
+    mujoco.mj_forward(built.model, d)
+    pos = d.xpos[built.model.body("mouse").id]
+    assert pos[:2] == pytest.approx([0.09, 0.09])
+    forward = d.xmat[built.model.body("mouse").id].reshape(3, 3)[:, 0]
+    assert forward == pytest.approx([0, 1, 0], abs=1e-9)
+
+
+def test_build_is_fast_enough_to_build_per_run():
+    maze = Maze.replace(mazegen.generate(2, 32))
+    built = world.build(maze)
+    assert built.model.ngeom < 2 * 32 * 33  # merged: far fewer than one box per wall
+    assert np.isfinite(built.model.geom_size).all()
