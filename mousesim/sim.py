@@ -370,7 +370,7 @@ class Simulator:
         return GroundTruth(
             t_s=self.time_s, x=float(q[0]), y=float(q[1]), yaw=yaw, speed=float(speed),
             yaw_rate=float(v[5]),
-            cell=(int(math.floor(q[0] / c)), int(math.floor(q[1] / c))),
+            cell=(math.floor(q[0] / c), math.floor(q[1] / c)),
             wheel_speed=(float(self.data.qvel[self._wheel_dof[0]]),
                          float(self.data.qvel[self._wheel_dof[1]])),
         )

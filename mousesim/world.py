@@ -106,15 +106,19 @@ def bare_posts(maze: Maze) -> list[tuple[int, int]]:
 
 
 def scale_mouse(spec: mujoco.MjSpec, factor: float) -> None:
-    """Scale the mouse's lengths by ``factor`` and its masses by ``factor**2``.
+    """Scale the mouse: lengths by ``factor``, masses by ``factor**2``, motors to match.
 
-    Masses go with the square, not the cube: a half-size mouse keeps the same
-    motors and electronics and weighs about a quarter of a classic one, not an
-    eighth. Inertias follow as mass times length squared.
+    Masses go with the square, not the cube: a half-size mouse keeps much of the
+    electronics and weighs about a quarter of a classic one. Its motors are
+    smaller ones of the same speed: torque (through the winding resistance),
+    gearbox drag and reflected rotor inertia shrink with the mass times the
+    wheel radius, so that acceleration, traction margin and cell times match the
+    classic mouse's.
     """
     if factor == 1.0:
         return
     mass_factor = factor**2
+    torque_factor = mass_factor * factor
     for body in spec.bodies:
         if body.name == "world":
             continue
@@ -128,6 +132,15 @@ def scale_mouse(spec: mujoco.MjSpec, factor: float) -> None:
     for site in spec.sites:
         site.pos = np.asarray(site.pos) * factor
         site.size = np.asarray(site.size) * factor
+    for joint in spec.joints:
+        if joint.name.startswith("wheel_"):
+            joint.armature *= mass_factor * factor**2
+            joint.frictionloss *= torque_factor
+            joint.damping *= torque_factor
+    for actuator in spec.actuators:
+        gain = np.array(actuator.gainprm)
+        gain[0] /= torque_factor  # winding resistance: stall torque with torque_factor
+        actuator.gainprm = gain
     for key in spec.keys:
         qpos = np.array(key.qpos)
         qpos[:3] *= factor

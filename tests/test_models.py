@@ -3,8 +3,8 @@
 import mujoco
 import numpy as np
 import pytest
-
 from helpers import open_maze
+
 from models import MOUSE_XML, SCENE_XML
 from mousesim import mazegen, world
 

@@ -5,12 +5,12 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from helpers import encoder_distance, open_maze, run_pwm
 
 from controllers.hal import Command
-from helpers import encoder_distance, open_maze, run_pwm
 from mousesim import config as cfg
 from mousesim import mazegen
-from mousesim.sim import SimConfig, Simulator, ToFConfig, VL53L0X
+from mousesim.sim import VL53L0X, SimConfig, Simulator, ToFConfig
 
 
 @pytest.mark.parametrize("pwm", [40, 120, 255])

@@ -1,8 +1,8 @@
 import mujoco
 import numpy as np
 import pytest
-
 from helpers import open_maze
+
 from mousesim import mazegen, world
 from mousesim.maze import Maze
 
