@@ -1,0 +1,595 @@
+"""The mouse firmware, section by section as the design describes it.
+
+``setup()`` initializes the maze memory; every ``loop()`` then runs, in the
+design's order:
+
+1. Check SW41: pressed while IDLE, back at the start with the goal found,
+   starts the SPEEDRUN.
+2. Update wall tracking: on entering a cell (decided by the forward encoder
+   counts) log its walls if it was unvisited, check whether it is a goal cell,
+   and decide the next move by floodfill.
+3. Update the PIDs: the wall-centering PID from the side ToF sensors, then the
+   encoder PID on the count difference.
+4. Motor control by FSM state: IDLE, DRIVE, ROTATE, SPEEDRUN (with its own
+   srTurning and srDriving).
+5. Update the OLED: state, cardinal direction, goal found.
+
+It sees only :class:`~controllers.hal.Readings` and returns a
+:class:`~controllers.hal.Command`; distances are metres inside, millimetres
+only where the readings arrive.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .hal import PWM_MAX, Command, Readings, Telemetry
+from .pid import PID
+from .strategies import DEFAULT_STRATEGY, Leg, legs, unproven_cells
+from .wallmap import HEADING_NAMES, UNREACHABLE, Cell, WallMap, step
+
+IDLE, DRIVE, ROTATE, SPEEDRUN = "IDLE", "DRIVE", "ROTATE", "SPEEDRUN"
+SR_TURNING, SR_DRIVING = "srTurning", "srDriving"
+
+# Mission phases, as the firmware sees its own progress.
+EXPLORE, CELEBRATE, RETURN, WAIT, RACE, DONE, FAILED = (
+    "explore", "celebrate", "return", "wait", "speedrun", "done", "failed")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Geometry:
+    """What the builder hard-codes: the contest's maze and the mouse's own dimensions."""
+
+    maze_width: int = 16
+    maze_height: int = 16
+    start: tuple[int, int] = (0, 0)
+    start_heading: int = 0
+    """0 north, 1 east, 2 south, 3 west."""
+    goals: tuple[tuple[int, int], ...] = ((7, 7), (7, 8), (8, 7), (8, 8))
+    cell_m: float = 0.180
+    wall_thickness_m: float = 0.012
+    wheel_radius_m: float = 0.016
+    track_m: float = 0.074
+    counts_per_wheel_rev: float = 240.0
+    front_sensor_x_m: float = 0.060
+    """Front ToF ahead of the wheel axle."""
+    side_sensor_x_m: float = 0.034
+    side_sensor_y_m: float = 0.028
+    """Side ToF sensors off the centre line."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class FirmwareConfig:
+    """Tunable firmware parameters. PWM in analogWrite counts, distances in metres."""
+
+    strategy: str = DEFAULT_STRATEGY
+    """Exploration strategy: as-raced, revised or proven."""
+    base_pwm: int = 70
+    """DRIVE base PWM (about 0.4 m/s search speed)."""
+    speedrun_pwm: int = 130
+    """SPEEDRUN base PWM: higher, below where the tyres slip at the chosen ramp."""
+    turn_pwm: int = 55
+    """Peak PWM of an in-place turn."""
+    min_pwm: int = 22
+    """Smallest PWM that still moves the mouse (the gearbox dead band)."""
+    accel_pwm_per_s: float = 600.0
+    """DRIVE ramp from standstill, PWM per second."""
+    speedrun_accel_pwm_per_s: float = 450.0
+    """SPEEDRUN ramp: slow enough to keep the wheels from slipping."""
+    decel_pwm_per_m: float = 900.0
+    """PWM allowed per metre left before a stop."""
+    turn_decel_pwm_per_rad: float = 45.0
+    """PWM allowed per radian left in a turn."""
+    wall_kp: float = 900.0
+    """Wall-centering PID: PWM per metre of lateral offset."""
+    wall_ki: float = 0.0
+    wall_kd: float = 40.0
+    """PWM per metre/second of lateral drift."""
+    wall_limit_pwm: float = 25.0
+    enc_kp: float = 1.5
+    """Encoder PID: PWM per count of left/right difference."""
+    enc_ki: float = 4.0
+    enc_kd: float = 0.02
+    enc_limit_pwm: float = 25.0
+    turn_balance_kp: float = 1.0
+    """PWM per count of difference between the wheels in a turn."""
+    sense_offset_m: float = 0.025
+    """How far past a cell boundary the walls of the new cell are read."""
+    celebration_s: float = 5.0
+    celebration_pwm: int = 40
+    geometry: Geometry = field(default_factory=Geometry)
+
+    def __post_init__(self) -> None:
+        legs(self.strategy)  # a ValueError that names the valid strategies
+        for name in ("base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "celebration_pwm"):
+            value = getattr(self, name)
+            if not 0 < value <= PWM_MAX:
+                raise ValueError(f"{name} must be within 1..255, not {value}")
+        if self.min_pwm >= min(self.base_pwm, self.turn_pwm):
+            raise ValueError("min_pwm must be below base_pwm and turn_pwm")
+        for name in ("accel_pwm_per_s", "speedrun_accel_pwm_per_s", "decel_pwm_per_m",
+                     "turn_decel_pwm_per_rad"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive")
+        g = self.geometry
+        if not 0 <= self.sense_offset_m < g.cell_m / 2:
+            raise ValueError("sense_offset_m must be within 0..half a cell")
+
+
+@dataclass
+class _Straight:
+    """A straight move from the segment start: stop at ``stop_m`` or keep going."""
+
+    ref: tuple[int, int]
+    t0: float
+    max_pwm: int
+    accel: float
+    stop_m: float | None
+    next_cell_m: float
+    """Distance at which the next cell boundary (plus the sense offset) is crossed."""
+
+
+@dataclass
+class _Spin:
+    ref: tuple[int, int]
+    t0: float
+    direction: int
+    """+1 anticlockwise (left), -1 clockwise (right)."""
+    target_counts: float | None
+    """Counts per wheel to turn; None while a celebration spin runs open-ended."""
+    max_pwm: int
+
+
+class MouseFirmware:
+    """The firmware of the design's mouse. ``setup`` then ``loop`` each control period."""
+
+    def __init__(self, config: FirmwareConfig | None = None):
+        self.setup(config or FirmwareConfig())
+
+    # -- setup -----------------------------------------------------------------
+
+    def setup(self, config: FirmwareConfig) -> None:
+        self.config = config
+        g = self.geometry = config.geometry
+        self.walls = WallMap(g.maze_width, g.maze_height)
+        self.goals = tuple(tuple(c) for c in g.goals)
+        self.goal_set = set(self.goals)
+        self.legs = legs(config.strategy)
+        self.leg_index = 0
+        self.state = IDLE
+        self.sr_state = ""
+        self.phase = EXPLORE
+        self.cell: Cell = tuple(g.start)
+        self.heading = g.start_heading
+        self.goal_reached = False
+        self.message = ""
+        self.turn_log: list[tuple[Cell, str]] = []
+        self.planned_path: tuple[Cell, ...] = ()
+        self.flood: list[list[int]] | None = None
+        self.cell_moves = 0
+        self.m_per_count = 2 * math.pi * g.wheel_radius_m / g.counts_per_wheel_rev
+        self.counts_per_rad = (g.track_m / 2) / self.m_per_count
+        cell_mm = g.cell_m * 1000
+        half_passage_mm = (g.cell_m - g.wall_thickness_m) / 2 * 1000
+        self.side_nominal_mm = half_passage_mm - g.side_sensor_y_m * 1000
+        self.side_wall_mm = self.side_nominal_mm + cell_mm / 2
+        self.side_centering_mm = self.side_nominal_mm + cell_mm / 4
+        front_at_sense_mm = (cell_mm - g.wall_thickness_m * 500
+                             - (config.sense_offset_m + g.front_sensor_x_m) * 1000)
+        self.front_wall_mm = front_at_sense_mm + cell_mm / 2
+        self.front_at_centre_mm = half_passage_mm - g.front_sensor_x_m * 1000
+        self.wall_pid = PID(config.wall_kp, config.wall_ki, config.wall_kd,
+                            output_limit=config.wall_limit_pwm,
+                            integral_limit=config.wall_limit_pwm / 2)
+        self.enc_pid = PID(config.enc_kp, config.enc_ki, config.enc_kd,
+                           output_limit=config.enc_limit_pwm,
+                           integral_limit=config.enc_limit_pwm / 2)
+        self.encoders = (0, 0)
+        self.t = 0.0
+        self._last_t: float | None = None
+        self._first_loop = True
+        self._straight: _Straight | None = None
+        self._spin: _Spin | None = None
+        self._after_stop: list = []
+        self._settle_since: float | None = None
+        self._last_side: tuple[int, int] | None = None
+        self._last_side_t = 0.0
+        self._side_mode = ""
+        self._wall_steer = 0.0
+        self._enc_target = 0.0
+        self._last_front: int | None = None
+        self._speedrun_runs: list[tuple[int, int]] = []
+        self._celebrate_until: float | None = None
+
+    # -- the loop ----------------------------------------------------------------
+
+    def loop(self, readings: Readings) -> Command:
+        self.t = readings.t_ms / 1000
+        dt = self.t - self._last_t if self._last_t is not None else 0.002
+        dt = dt if dt > 0 else 0.002
+        self._last_t = self.t
+        self.encoders = readings.encoders
+        if self._first_loop:
+            self._first_loop = False
+            self._log_walls(readings, at_centre=True)
+            self._decide_at_centre()
+
+        # 1. SW41
+        if readings.button and self.state == IDLE and self.goal_reached and self.phase == WAIT:
+            self._start_speedrun()
+
+        # 2. wall tracking: a new cell by the forward encoder counts
+        if self.state in (DRIVE, SPEEDRUN) and self._straight is not None:
+            self._track_cells(readings)
+
+        # 3. PIDs, 4. motors by state
+        left, right = self._motors(readings, dt)
+
+        # 5. OLED
+        return Command(pwm_left=left, pwm_right=right, oled=self.oled_lines())
+
+    def oled_lines(self) -> tuple[str, ...]:
+        state = self.state if self.state != SPEEDRUN else f"{SPEEDRUN} {self.sr_state}"
+        lines = (state, f"dir {HEADING_NAMES[self.heading]}",
+                 "goal: found" if self.goal_reached else "goal: not yet")
+        return (*lines, self.message) if self.message else lines
+
+    # -- cells and walls -----------------------------------------------------------
+
+    def _track_cells(self, readings: Readings) -> None:
+        s = self._straight
+        travelled = self._travelled(s.ref)
+        if self.state == DRIVE and s.stop_m is not None:
+            self._front_correction(readings, travelled)
+        if travelled < s.next_cell_m:
+            return
+        s.next_cell_m += self.geometry.cell_m
+        self.cell = step(self.cell, self.heading)
+        self.cell_moves += 1
+        if self.state == SPEEDRUN:
+            if self.cell in self.goal_set and s.stop_m is None:
+                s.stop_m = travelled + self.geometry.cell_m / 2 - self.config.sense_offset_m
+            return
+        if self.cell not in self.walls.visited:
+            self._log_walls(readings, at_centre=False)
+        if self.cell in self.goal_set and not self.goal_reached:
+            self.goal_reached = True
+        self._decide_on_entry(travelled)
+
+    def _log_walls(self, readings: Readings, at_centre: bool) -> None:
+        """logCurrentWalls: the current cell's front, left and right walls from the ToF."""
+        tof = readings.tof_mm
+        front_limit = (self.front_at_centre_mm + self.geometry.cell_m * 500 if at_centre
+                       else self.front_wall_mm)
+        h = self.heading
+        if "front" in tof:
+            self.walls.set_wall(self.cell, h, tof["front"] < front_limit)
+        if "left" in tof:
+            self.walls.set_wall(self.cell, (h + 3) % 4, tof["left"] < self.side_wall_mm)
+        if "right" in tof:
+            self.walls.set_wall(self.cell, (h + 1) % 4, tof["right"] < self.side_wall_mm)
+        if not at_centre:  # it came in from behind
+            self.walls.set_wall(self.cell, (h + 2) % 4, False)
+        self.walls.visited.add(self.cell)
+
+    # -- decisions -------------------------------------------------------------------
+
+    @property
+    def leg(self) -> Leg | None:
+        return self.legs[self.leg_index] if self.leg_index < len(self.legs) else None
+
+    def _targets(self, leg: Leg) -> set[Cell]:
+        if leg.target == "goal":
+            return self.goal_set
+        if leg.target == "start":
+            return {tuple(self.geometry.start)}
+        return unproven_cells(self.walls, tuple(self.geometry.start), self.goals)
+
+    def _next_direction(self) -> int | None | str:
+        """The direction to go from the current cell, ``"arrived"``, or None without a path.
+
+        Moves on to the next leg as legs end (a proof leg ends when nothing is
+        left to prove)."""
+        while True:
+            leg = self.leg
+            if leg is None:
+                return "arrived"
+            self.phase = RETURN if leg.target == "start" else EXPLORE
+            targets = self._targets(leg)
+            if leg.target == "proof" and not targets:
+                self.leg_index += 1
+                continue
+            if self.cell in targets and leg.target != "proof":
+                return "arrived"
+            self.flood = self.walls.flood(targets, leg.optimistic)
+            if self.flood[self.cell[0]][self.cell[1]] >= UNREACHABLE:
+                return None
+            return self.walls.best_direction(self.cell, self.heading, self.flood, leg.optimistic)
+
+    def _decide_on_entry(self, travelled: float) -> None:
+        """In a new cell while driving: carry straight on, or stop at its centre."""
+        direction = self._next_direction()
+        if direction == self.heading:
+            return
+        s = self._straight
+        s.stop_m = travelled + self.geometry.cell_m / 2 - self.config.sense_offset_m
+        self._after_stop = [self._decide_at_centre]
+
+    def _decide_at_centre(self) -> None:
+        """Stopped at a cell centre: arrive, turn, or drive on."""
+        direction = self._next_direction()
+        if direction is None:
+            self._fail("NO PATH")
+            return
+        if direction == "arrived":
+            self._arrive()
+            return
+        self._turn_then_drive(direction)
+
+    def _turn_then_drive(self, direction: int) -> None:
+        turn = (direction - self.heading) % 4
+        if turn == 0:
+            self._begin_straight(self.config.base_pwm, self.config.accel_pwm_per_s, None)
+            return
+        name = {1: "right", 2: "around", 3: "left"}[turn]
+        if self.phase in (EXPLORE, RETURN):
+            self.turn_log.append((self.cell, name))
+        self._begin_spin(turn, then=lambda: self._begin_straight(
+            self.config.base_pwm, self.config.accel_pwm_per_s, None))
+
+    def _arrive(self) -> None:
+        leg = self.leg
+        if leg is None:
+            self._finish_search()
+            return
+        self.leg_index += 1
+        if leg.celebrate:
+            self.phase = CELEBRATE
+            self._celebrate()
+            return
+        if leg.target == "start" and self.leg is None:
+            self._finish_search()
+            return
+        self._decide_at_centre()
+
+    def _celebrate(self) -> None:
+        self._celebrate_until = self.t + self.config.celebration_s
+        self._spin = _Spin(ref=self.encoders, t0=self.t, direction=1, target_counts=None,
+                           max_pwm=self.config.celebration_pwm)
+        self.state = ROTATE
+        self._after_stop = [self._decide_at_centre]
+
+    def _finish_search(self) -> None:
+        """Back at the start: face the start heading, then wait IDLE for SW41."""
+        turn = (self.geometry.start_heading - self.heading) % 4
+        if turn:
+            self._begin_spin(turn, then=self._wait_for_button)
+        else:
+            self._wait_for_button()
+
+    def _wait_for_button(self) -> None:
+        self.state = IDLE
+        self.phase = WAIT
+        self.planned_path = tuple(self.walls.path(tuple(self.geometry.start), self.heading,
+                                                  self.goals, optimistic=False) or ())
+        self.message = "press SW41" if self.planned_path else "NO PATH"
+        if not self.planned_path:
+            self._fail("NO PATH")
+
+    def _fail(self, message: str) -> None:
+        self.state = IDLE
+        self.phase = FAILED
+        self.message = message
+        self._straight = self._spin = None
+
+    # -- speedrun ------------------------------------------------------------------------
+
+    def _start_speedrun(self) -> None:
+        path = self.walls.path(tuple(self.geometry.start), self.heading, self.goals,
+                               optimistic=False)
+        if not path:
+            self._fail("NO PATH")
+            return
+        self.planned_path = tuple(path)
+        runs: list[tuple[int, int]] = []
+        for a, b in zip(path, path[1:]):
+            d = next(d for d in range(4) if step(a, d) == b)
+            if runs and runs[-1][0] == d:
+                runs[-1] = (d, runs[-1][1] + 1)
+            else:
+                runs.append((d, 1))
+        self._speedrun_runs = runs
+        self.state = SPEEDRUN
+        self.phase = RACE
+        self.message = ""
+        self._next_speedrun_run()
+
+    def _next_speedrun_run(self) -> None:
+        if not self._speedrun_runs:
+            self.state = IDLE
+            self.sr_state = ""
+            self.phase = DONE
+            self.message = "speedrun done"
+            return
+        direction, cells = self._speedrun_runs.pop(0)
+        turn = (direction - self.heading) % 4
+        last = not self._speedrun_runs
+        c = self.geometry.cell_m
+
+        def drive() -> None:
+            self.state = SPEEDRUN
+            self.sr_state = SR_DRIVING
+            # from a centre: to the centre of the run's last cell; the last run
+            # stops when the goal cell is entered (see _track_cells)
+            stop = None if last else cells * c
+            self._begin_straight(self.config.speedrun_pwm, self.config.speedrun_accel_pwm_per_s,
+                                 stop, keep_state=True)
+            self._after_stop = [self._next_speedrun_run]
+
+        if turn:
+            self.sr_state = SR_TURNING
+            self._begin_spin(turn, then=drive, keep_state=True)
+        else:
+            drive()
+
+    # -- motion primitives -------------------------------------------------------------
+
+    def _travelled(self, ref: tuple[int, int]) -> float:
+        return ((self.encoders[0] - ref[0]) + (self.encoders[1] - ref[1])) / 2 * self.m_per_count
+
+    def _begin_straight(self, max_pwm: int, accel: float, stop_m: float | None,
+                        keep_state: bool = False) -> None:
+        """Drive straight from a cell centre."""
+        if not keep_state:
+            self.state = DRIVE
+        first_boundary = self.geometry.cell_m / 2 + self.config.sense_offset_m
+        self._straight = _Straight(ref=self.encoders, t0=self.t, max_pwm=max_pwm, accel=accel,
+                                   stop_m=stop_m, next_cell_m=first_boundary)
+        self._spin = None
+        self._enc_target = 0.0
+        self.enc_pid.reset()
+        self.wall_pid.reset()
+        self._side_mode = ""
+        self._wall_steer = 0.0
+
+    def _begin_spin(self, turn: int, then, keep_state: bool = False) -> None:
+        """Turn in place: 1 right, 2 around, 3 left (quarter turns clockwise)."""
+        direction = 1 if turn == 3 else -1
+        quarters = 2 if turn == 2 else 1
+        if not keep_state:
+            self.state = ROTATE
+        self._straight = None
+        self._spin = _Spin(ref=self.encoders, t0=self.t, direction=direction,
+                           target_counts=quarters * math.pi / 2 * self.counts_per_rad,
+                           max_pwm=self.config.turn_pwm)
+
+        def done() -> None:
+            self.heading = (self.heading + turn) % 4
+            then()
+
+        self._after_stop = [done]
+
+    def _front_correction(self, readings: Readings, travelled: float) -> None:
+        """Stopping before a known front wall: trust the front ToF while it is in range."""
+        front = readings.tof_mm.get("front")
+        ahead = self.walls.wall(self.cell, self.heading)
+        if front is None or front == self._last_front or ahead is not True:
+            return
+        self._last_front = front
+        cell_mm = self.geometry.cell_m * 1000
+        if self.front_at_centre_mm + 10 < front < self.front_at_centre_mm + cell_mm * 0.6:
+            self._straight.stop_m = travelled + (front - self.front_at_centre_mm) / 1000
+
+    def _motors(self, readings: Readings, dt: float) -> tuple[int, int]:
+        if self.state == IDLE or (self._straight is None and self._spin is None):
+            return 0, 0
+        if self._straight is not None:
+            return self._drive_straight(readings, dt)
+        return self._drive_spin(dt)
+
+    def _stopped(self) -> bool:
+        """Brake until the wheels have stood still for 20 ms."""
+        if self._settle_since is None or self.encoders != self._settle_counts:
+            self._settle_since = self.t
+            self._settle_counts = self.encoders
+            return False
+        return self.t - self._settle_since >= 0.02
+
+    def _finish_motion(self) -> None:
+        self._straight = self._spin = None
+        self._settle_since = None
+        actions, self._after_stop = self._after_stop, []
+        for action in actions:
+            action()
+
+    def _drive_straight(self, readings: Readings, dt: float) -> tuple[int, int]:
+        s = self._straight
+        cfg = self.config
+        travelled = self._travelled(s.ref)
+        base = min(s.max_pwm, cfg.min_pwm + s.accel * (self.t - s.t0))
+        if s.stop_m is not None:
+            remaining = s.stop_m - travelled
+            if remaining <= 0.0005:
+                if self._stopped():
+                    self._finish_motion()
+                return 0, 0
+            base = min(base, cfg.min_pwm + cfg.decel_pwm_per_m * remaining)
+        steer = self._steering(readings, dt, s)
+        return _pwm(base - steer), _pwm(base + steer)
+
+    def _steering(self, readings: Readings, dt: float, s: _Straight) -> float:
+        """Wall-centering PID from the side ToF, then the encoder PID on the count difference."""
+        tof = readings.tof_mm
+        left, right = tof.get("left", 1 << 16), tof.get("right", 1 << 16)
+        has_left, has_right = left < self.side_centering_mm, right < self.side_centering_mm
+        nominal = self.side_nominal_mm
+        if has_left and has_right:
+            mode, offset_mm = "both", (right - left) / 2
+        elif has_left:
+            mode, offset_mm = "left", nominal - left
+        elif has_right:
+            mode, offset_mm = "right", right - nominal
+        else:
+            mode, offset_mm = "", 0.0
+        if mode != self._side_mode:
+            self.wall_pid.reset()
+            self._side_mode = mode
+            self._wall_steer = 0.0
+            self._last_side = None
+        diff = (self.encoders[1] - s.ref[1]) - (self.encoders[0] - s.ref[0])
+        if mode:
+            if (left, right) != self._last_side:  # a fresh ranging: the ToF updates slowly
+                since = self.t - self._last_side_t if self._last_side is not None else dt
+                self._last_side = (left, right)
+                self._last_side_t = self.t
+                self._wall_steer = self.wall_pid.update(0.0, offset_mm / 1000, max(since, dt))
+            # the encoder PID follows while the walls steer, so the two never fight
+            self._enc_target = diff
+            self.enc_pid.reset()
+            return self._wall_steer
+        return self.enc_pid.update(self._enc_target, diff, dt)
+
+    def _drive_spin(self, dt: float) -> tuple[int, int]:
+        spin = self._spin
+        cfg = self.config
+        d_left = (self.encoders[0] - spin.ref[0]) * -spin.direction
+        d_right = (self.encoders[1] - spin.ref[1]) * spin.direction
+        progress = (d_left + d_right) / 2
+        if spin.target_counts is None:  # celebrating: spin until time, then to a whole turn
+            if self.t >= self._celebrate_until:
+                whole = 2 * math.pi * self.counts_per_rad
+                spin.target_counts = math.ceil((progress + 0.25 * whole) / whole) * whole
+            remaining_rad = math.inf
+        else:
+            remaining_rad = (spin.target_counts - progress) / self.counts_per_rad
+        if remaining_rad <= 0.004:
+            if self._stopped():
+                self._finish_motion()
+            return 0, 0
+        peak = min(spin.max_pwm, cfg.min_pwm + cfg.accel_pwm_per_s * (self.t - spin.t0))
+        base = min(peak, cfg.min_pwm + cfg.turn_decel_pwm_per_rad * remaining_rad)
+        balance = cfg.turn_balance_kp * (d_right - d_left)
+        return (_pwm(-spin.direction * (base + balance)),
+                _pwm(spin.direction * (base - balance)))
+
+    # -- telemetry ---------------------------------------------------------------------
+
+    def telemetry(self) -> Telemetry:
+        return Telemetry(
+            state=self.state,
+            sub_state=self.sr_state,
+            heading=HEADING_NAMES[self.heading],
+            cell=self.cell,
+            goal_found=self.goal_reached,
+            phase=self.phase,
+            walls=self.walls.snapshot(),
+            flood=tuple(tuple(col) for col in self.flood) if self.flood else None,
+            pid={"wall": self.wall_pid.terms(), "encoder": self.enc_pid.terms()},
+            planned_path=self.planned_path,
+            message=self.message,
+        )
+
+
+def _pwm(value: float) -> int:
+    return int(max(-PWM_MAX, min(PWM_MAX, round(value))))

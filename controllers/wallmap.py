@@ -1,0 +1,124 @@
+"""What the mouse believes about the maze, and floodfill over it.
+
+Walls are known (seen present or absent) or unknown. Floodfill computes cell
+moves to the nearest target cell:
+
+- optimistic: an unknown wall is open (used while exploring);
+- pessimistic: an unknown wall is closed (used on the way back and for the
+  speedrun: only what was seen open is trusted).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable
+
+Cell = tuple[int, int]
+
+NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3
+DELTAS: tuple[Cell, ...] = ((0, 1), (1, 0), (0, -1), (-1, 0))
+HEADING_NAMES = "NESW"
+UNREACHABLE = 1 << 20
+
+
+class WallMap:
+    """Believed walls of a ``width`` x ``height`` maze whose boundary is known closed."""
+
+    def __init__(self, width: int, height: int):
+        self.width, self.height = width, height
+        # horizontal[y][x]: wall below cell (x, y) on line y; vertical[x][y]: west of (x, y).
+        # Each entry: None unknown, True wall, False open.
+        self.horizontal: list[list[bool | None]] = [
+            [True if y in (0, height) else None for _ in range(width)] for y in range(height + 1)]
+        self.vertical: list[list[bool | None]] = [
+            [True if x in (0, width) else None for _ in range(height)] for x in range(width + 1)]
+        self.visited: set[Cell] = set()
+
+    def contains(self, cell: Cell) -> bool:
+        return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
+
+    def _slot(self, cell: Cell, d: int) -> tuple[list, int]:
+        x, y = cell
+        if d == NORTH:
+            return self.horizontal[y + 1], x
+        if d == SOUTH:
+            return self.horizontal[y], x
+        if d == EAST:
+            return self.vertical[x + 1], y
+        return self.vertical[x], y
+
+    def wall(self, cell: Cell, d: int) -> bool | None:
+        """True (wall), False (open) or None (unknown) on side ``d`` of ``cell``."""
+        row, i = self._slot(cell, d)
+        return row[i]
+
+    def set_wall(self, cell: Cell, d: int, present: bool) -> None:
+        row, i = self._slot(cell, d)
+        # the boundary is closed by the rules, whatever a sensor said
+        if self.contains(step(cell, d)):
+            row[i] = present
+
+    def is_open(self, cell: Cell, d: int, optimistic: bool) -> bool:
+        state = self.wall(cell, d)
+        return (state is None and optimistic) or state is False
+
+    def known(self, cell: Cell) -> bool:
+        return all(self.wall(cell, d) is not None for d in range(4))
+
+    def flood(self, targets: Iterable[Cell], optimistic: bool) -> list[list[int]]:
+        """Cell moves to the nearest target from every cell (``flood[x][y]``);
+        UNREACHABLE where no route exists under the chosen assumption."""
+        dist = [[UNREACHABLE] * self.height for _ in range(self.width)]
+        queue: deque[Cell] = deque()
+        for t in targets:
+            if self.contains(t) and dist[t[0]][t[1]] == UNREACHABLE:
+                dist[t[0]][t[1]] = 0
+                queue.append(t)
+        while queue:
+            cell = queue.popleft()
+            here = dist[cell[0]][cell[1]] + 1
+            for d in range(4):
+                if self.is_open(cell, d, optimistic):
+                    nx, ny = step(cell, d)
+                    if dist[nx][ny] > here:
+                        dist[nx][ny] = here
+                        queue.append((nx, ny))
+        return dist
+
+    def best_direction(self, cell: Cell, heading: int, flood: list[list[int]],
+                       optimistic: bool) -> int | None:
+        """The open direction from ``cell`` downhill in ``flood``; straight on wins a tie,
+        then the order right, left, back. None when no neighbour is closer."""
+        here = flood[cell[0]][cell[1]]
+        best, best_value = None, here
+        for turn in (0, 1, 3, 2):
+            d = (heading + turn) % 4
+            if self.is_open(cell, d, optimistic):
+                n = step(cell, d)
+                if flood[n[0]][n[1]] < best_value:
+                    best, best_value = d, flood[n[0]][n[1]]
+        return best
+
+    def path(self, start: Cell, heading: int, targets: Iterable[Cell],
+             optimistic: bool) -> list[Cell] | None:
+        """Cells of a shortest route from ``start`` to a target, straights preferred."""
+        flood = self.flood(targets, optimistic)
+        if flood[start[0]][start[1]] >= UNREACHABLE:
+            return None
+        cells = [start]
+        while flood[cells[-1][0]][cells[-1][1]] > 0:
+            d = self.best_direction(cells[-1], heading, flood, optimistic)
+            if d is None:  # pragma: no cover - a flood always has a downhill neighbour
+                return None
+            heading = d
+            cells.append(step(cells[-1], d))
+        return cells
+
+    def snapshot(self) -> tuple:
+        """Walls as tuples: (horizontal, vertical), None for unknown."""
+        return (tuple(tuple(r) for r in self.horizontal), tuple(tuple(c) for c in self.vertical))
+
+
+def step(cell: Cell, d: int) -> Cell:
+    return (cell[0] + DELTAS[d][0], cell[1] + DELTAS[d][1])
+

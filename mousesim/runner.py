@@ -1,0 +1,264 @@
+"""A whole mission: explore to the goal, celebrate, return, wait IDLE, SW41, speedrun.
+
+The runner owns the simulated operator (who presses SW41 once the mouse waits
+at the start), the time limit and the metrics of the run report. It reads the
+firmware's phase from its telemetry and the mouse's position from the ground
+truth; the firmware itself never sees the truth.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+from controllers import firmware as fw
+from controllers.firmware import FirmwareConfig, Geometry, MouseFirmware
+
+from .maze import Maze
+from .sim import PhysicsWarning, SimConfig, Simulator
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunConfig:
+    """The mission around the mouse."""
+
+    time_limit_s: float = 600.0
+    """Simulated time allowed: the contest's 10 minutes."""
+    button_delay_s: float = 1.0
+    """How long the operator waits, once the mouse is IDLE at the start, before pressing SW41."""
+
+    def __post_init__(self) -> None:
+        if not self.time_limit_s > 0:
+            raise ValueError(f"time_limit_s must be positive, not {self.time_limit_s}")
+        if self.button_delay_s < 0:
+            raise ValueError("button_delay_s must be 0 or more")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionConfig:
+    """Everything a ``--config`` TOML file can set: tables [run], [sim], [firmware]."""
+
+    run: RunConfig = field(default_factory=RunConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    firmware: FirmwareConfig = field(default_factory=FirmwareConfig)
+
+
+TABLES = {"run": RunConfig, "sim": SimConfig, "firmware": FirmwareConfig}
+
+
+def load_config(path: str | Path | None) -> MissionConfig:
+    if path is None:
+        return MissionConfig()
+    from .config import load_tables
+
+    return MissionConfig(**load_tables(path, TABLES))
+
+
+class Observer(Protocol):
+    """Something that watches a run (the recorder): called after every control period."""
+
+    def start(self, sim: Simulator, firmware: MouseFirmware) -> None: ...
+
+    def step(self, sim: Simulator, firmware: MouseFirmware, readings, command) -> None: ...
+
+    def finish(self, report: dict) -> None: ...
+
+
+def geometry_for(sim: Simulator, maze: Maze) -> Geometry:
+    """What the builder would hard-code in the firmware: the contest's maze and the mouse.
+
+    Read off the model (the mouse's dimensions) and the maze's rules (size, start,
+    goal), never off the simulation state."""
+    m = sim.model
+    front = m.site("tof_front").pos  # in the mouse body's frame
+    side = m.site("tof_left").pos
+    heading = {math.pi / 2: 0, 0.0: 1, -math.pi / 2: 2, math.pi: 3}[sim.world.start_pose[2]]
+    return Geometry(
+        maze_width=maze.width, maze_height=maze.height, start=maze.start,
+        start_heading=heading, goals=maze.goals, cell_m=sim.scale.cell,
+        wall_thickness_m=sim.scale.wall_thickness, wheel_radius_m=sim.wheel_radius,
+        track_m=sim.track, counts_per_wheel_rev=sim.counts_per_wheel_rev,
+        front_sensor_x_m=float(front[0]), side_sensor_x_m=float(side[0]),
+        side_sensor_y_m=float(side[1]),
+    )
+
+
+def wall_map_errors(belief, maze: Maze, visited) -> int:
+    """Believed walls of visited cells that differ from the truth (each wall once)."""
+    horizontal, vertical = belief
+    wrong = set()
+    for x, y in visited:
+        checks = (("h", y + 1, x), ("h", y, x), ("v", x + 1, y), ("v", x, y))
+        for axis, line, i in checks:
+            believed = (horizontal[line][i] if axis == "h" else vertical[line][i])
+            true = maze.horizontal[line][i] if axis == "h" else maze.vertical[line][i]
+            if believed is not None and believed != true:
+                wrong.add((axis, line, i))
+    return len(wrong)
+
+
+class Mission:
+    """One run of the mission, stepped to the end by :meth:`run`."""
+
+    def __init__(self, maze: Maze, config: MissionConfig | None = None, *, seed: int = 0,
+                 strategy: str | None = None, observer: Observer | None = None):
+        config = config or MissionConfig()
+        if strategy is not None:
+            config = dataclasses.replace(
+                config, firmware=dataclasses.replace(config.firmware, strategy=strategy))
+        self.config = config
+        self.maze = maze
+        self.seed = seed
+        self.observer = observer
+        self.sim = Simulator(maze, config.sim, seed=seed)
+        firmware_config = dataclasses.replace(config.firmware,
+                                              geometry=geometry_for(self.sim, maze))
+        self.firmware = MouseFirmware(firmware_config)
+        self.phase = "explore"
+        self.failure: str | None = None
+        self.interrupted = False
+        self._explore_end_s: float | None = None
+        self._speedrun_start_s: float | None = None
+        self._speedrun_end_s: float | None = None
+        self._wait_since: float | None = None
+        self._steps = 0
+        self._distance = 0.0
+        self._explore_distance = 0.0
+        self._visited: set = set()
+        self._speedrun_path: list = []
+        self._max_speed = 0.0
+        self._reached_goal = False
+        self.wall_time_s = 0.0
+
+    def run(self, progress=None) -> dict:
+        """Run to the end (success, failure, time limit or Ctrl-C); return the report.
+
+        ``progress(phase, sim_time_s)`` is called about every simulated second.
+        """
+        sim, firmware = self.sim, self.firmware
+        limit = self.config.run.time_limit_s
+        wall_start = time.perf_counter()
+        truth = sim.truth()
+        cell, position = truth.cell, (truth.x, truth.y)
+        self._visited.add(cell)
+        readings = sim.readings()
+        if self.observer:
+            self.observer.start(sim, firmware)
+        next_progress = 0.0
+        try:
+            while True:
+                command = firmware.loop(readings)
+                readings = sim.step(command)
+                truth = sim.truth()
+                self._distance += math.hypot(truth.x - position[0], truth.y - position[1])
+                position = (truth.x, truth.y)
+                if truth.cell != cell:
+                    cell = truth.cell
+                    self._on_cell(cell)
+                self._on_phase(firmware.phase, truth)
+                if self.observer:
+                    self.observer.step(sim, firmware, readings, command)
+                if progress is not None and truth.t_s >= next_progress:
+                    progress(self.phase, truth.t_s)
+                    next_progress = truth.t_s + 1.0
+                if self.phase in ("done", "failed"):
+                    break
+                if truth.t_s >= limit - 1e-9:
+                    self.failure = f"time limit of {limit:g} s reached during the {self.phase}"
+                    break
+        except PhysicsWarning as error:
+            self.failure = f"physics: {error}"
+        except KeyboardInterrupt:
+            self.interrupted = True
+            self.failure = f"interrupted during the {self.phase}"
+        self.wall_time_s = time.perf_counter() - wall_start
+        report = self.report()
+        if self.observer:
+            self.observer.finish(report)
+        if self.interrupted:
+            raise KeyboardInterrupt(report)
+        return report
+
+    def _on_cell(self, cell) -> None:
+        if self.phase in ("explore", "celebrate", "return"):
+            self._steps += 1
+            self._visited.add(cell)
+        elif self.phase == "speedrun":
+            self._speedrun_path.append(cell)
+            if cell in self.maze.goals and not self._reached_goal:
+                self._reached_goal = True
+                self._speedrun_end_s = self.sim.time_s
+
+    def _on_phase(self, phase: str, truth) -> None:
+        now = truth.t_s
+        if phase == fw.FAILED:
+            self.failure = f"firmware: {self.firmware.message or 'failed'} (during the {self.phase})"
+            self.phase = "failed"
+            return
+        if self.phase in ("explore", "celebrate", "return"):
+            if phase == fw.WAIT:
+                self.phase = "wait"
+                self._explore_end_s = now
+                self._explore_distance = self._distance
+                self._wait_since = now
+            else:
+                self.phase = phase
+        elif self.phase == "wait":
+            if now - self._wait_since >= self.config.run.button_delay_s:
+                self.sim.press_button()
+            if phase == fw.RACE:
+                self.phase = "speedrun"
+                self._speedrun_start_s = now
+                self._speedrun_path = [truth.cell]
+        elif self.phase == "speedrun":
+            self._max_speed = max(self._max_speed, truth.speed)
+            if phase == fw.DONE:
+                self.phase = "done"
+                if not self._reached_goal:
+                    self.failure = "the speedrun ended outside the goal"
+
+    def report(self) -> dict:
+        sim, firmware = self.sim, self.firmware
+        t = sim.time_s
+        explore_end = self._explore_end_s if self._explore_end_s is not None else t
+        telemetry = firmware.telemetry()
+        believed = telemetry.walls
+        success = (self.failure is None and self.phase == "done" and firmware.goal_reached
+                   and self._reached_goal)
+        speedrun_time = None
+        if self._speedrun_start_s is not None and self._speedrun_end_s is not None:
+            speedrun_time = round(self._speedrun_end_s - self._speedrun_start_s, 4)
+        wall_time = self.wall_time_s
+        return {
+            "maze": self.maze.name,
+            "size": [self.maze.width, self.maze.height],
+            "strategy": firmware.config.strategy,
+            "seed": self.seed,
+            "success": success,
+            "failure": None if success else (self.failure or f"stopped during the {self.phase}"),
+            "phase": self.phase,
+            "touches": sim.touches,
+            "explore": {
+                "sim_time_s": round(explore_end, 4),
+                "steps": self._steps,
+                "cells_visited": len(self._visited),
+                "distance_m": round(self._explore_distance if self._explore_end_s is not None
+                                    else self._distance, 4),
+            },
+            "speedrun": {
+                "sim_time_s": speedrun_time,
+                "path": [list(c) for c in self._speedrun_path],
+                "reached_goal": self._reached_goal,
+                "max_speed_mps": round(self._max_speed, 4),
+            },
+            "wall_map_errors": wall_map_errors(believed, self.maze, firmware.walls.visited),
+            "sim_time_s": round(t, 4),
+            "wall_time_s": round(wall_time, 3),
+            "real_time_factor": round(t / wall_time, 3) if wall_time > 0 else None,
+            "physics_steps": sim.physics_steps,
+        }
+
