@@ -77,10 +77,14 @@ class FirmwareConfig:
     """DRIVE ramp from standstill, PWM per second."""
     speedrun_accel_pwm_per_s: float = 450.0
     """SPEEDRUN ramp: slow enough to keep the wheels from slipping."""
-    decel_pwm_per_m: float = 900.0
-    """PWM allowed per metre left before a stop."""
-    turn_decel_pwm_per_rad: float = 45.0
-    """PWM allowed per radian left in a turn."""
+    decel_mps2: float = 1.5
+    """Deceleration before a stop (m/s²), gentle enough that braking does not skid."""
+    turn_decel_rad_s2: float = 40.0
+    """Angular deceleration at the end of a turn (rad/s²)."""
+    pwm_per_wheel_rad_s: float = 2.6
+    """Motor calibration: PWM per rad/s of steady wheel speed (above min_pwm)."""
+    speed_kp: float = 4.0
+    """PWM per rad/s of wheel speed below or above the braking curve."""
     wall_kp: float = 900.0
     """Wall-centering PID: PWM per metre of lateral offset."""
     wall_ki: float = 0.0
@@ -94,8 +98,10 @@ class FirmwareConfig:
     enc_limit_pwm: float = 25.0
     turn_balance_kp: float = 1.0
     """PWM per count of difference between the wheels in a turn."""
-    sense_offset_m: float = 0.025
-    """How far past a cell boundary the walls of the new cell are read."""
+    sense_offset_cells: float = 0.14
+    """How far past a cell boundary (in cells) the walls of the new cell are read."""
+    front_reliable_mm: int = 40
+    """Closest front reading trusted to correct a stop: the VL53L0X scatters below ~30 mm."""
     celebration_s: float = 5.0
     celebration_pwm: int = 40
     geometry: Geometry = field(default_factory=Geometry)
@@ -108,13 +114,12 @@ class FirmwareConfig:
                 raise ValueError(f"{name} must be within 1..255, not {value}")
         if self.min_pwm >= min(self.base_pwm, self.turn_pwm):
             raise ValueError("min_pwm must be below base_pwm and turn_pwm")
-        for name in ("accel_pwm_per_s", "speedrun_accel_pwm_per_s", "decel_pwm_per_m",
-                     "turn_decel_pwm_per_rad"):
+        for name in ("accel_pwm_per_s", "speedrun_accel_pwm_per_s", "decel_mps2",
+                     "turn_decel_rad_s2", "pwm_per_wheel_rad_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive")
-        g = self.geometry
-        if not 0 <= self.sense_offset_m < g.cell_m / 2:
-            raise ValueError("sense_offset_m must be within 0..half a cell")
+        if not 0 <= self.sense_offset_cells < 0.5:
+            raise ValueError("sense_offset_cells must be within 0..0.5")
 
 
 @dataclass
@@ -168,6 +173,7 @@ class MouseFirmware:
         self.planned_path: tuple[Cell, ...] = ()
         self.flood: list[list[int]] | None = None
         self.cell_moves = 0
+        self.sense_offset_m = config.sense_offset_cells * g.cell_m
         self.m_per_count = 2 * math.pi * g.wheel_radius_m / g.counts_per_wheel_rev
         self.counts_per_rad = (g.track_m / 2) / self.m_per_count
         cell_mm = g.cell_m * 1000
@@ -176,7 +182,7 @@ class MouseFirmware:
         self.side_wall_mm = self.side_nominal_mm + cell_mm / 2
         self.side_centering_mm = self.side_nominal_mm + cell_mm / 4
         front_at_sense_mm = (cell_mm - g.wall_thickness_m * 500
-                             - (config.sense_offset_m + g.front_sensor_x_m) * 1000)
+                             - (self.sense_offset_m + g.front_sensor_x_m) * 1000)
         self.front_wall_mm = front_at_sense_mm + cell_mm / 2
         self.front_at_centre_mm = half_passage_mm - g.front_sensor_x_m * 1000
         self.wall_pid = PID(config.wall_kp, config.wall_ki, config.wall_kd,
@@ -190,6 +196,7 @@ class MouseFirmware:
         self._last_t: float | None = None
         self._first_loop = True
         self._straight: _Straight | None = None
+        self._progress_history: list[tuple[float, float]] = []
         self._spin: _Spin | None = None
         self._after_stop: list = []
         self._settle_since: float | None = None
@@ -249,7 +256,7 @@ class MouseFirmware:
         self.cell_moves += 1
         if self.state == SPEEDRUN:
             if self.cell in self.goal_set and s.stop_m is None:
-                s.stop_m = travelled + self.geometry.cell_m / 2 - self.config.sense_offset_m
+                s.stop_m = travelled + self.geometry.cell_m / 2 - self.sense_offset_m
             return
         if self.cell not in self.walls.visited:
             self._log_walls(readings, at_centre=False)
@@ -313,7 +320,7 @@ class MouseFirmware:
         if direction == self.heading:
             return
         s = self._straight
-        s.stop_m = travelled + self.geometry.cell_m / 2 - self.config.sense_offset_m
+        s.stop_m = travelled + self.geometry.cell_m / 2 - self.sense_offset_m
         self._after_stop = [self._decide_at_centre]
 
     def _decide_at_centre(self) -> None:
@@ -355,6 +362,7 @@ class MouseFirmware:
 
     def _celebrate(self) -> None:
         self._celebrate_until = self.t + self.config.celebration_s
+        self._progress_history = []
         self._spin = _Spin(ref=self.encoders, t0=self.t, direction=1, target_counts=None,
                            max_pwm=self.config.celebration_pwm)
         self.state = ROTATE
@@ -443,7 +451,8 @@ class MouseFirmware:
         """Drive straight from a cell centre."""
         if not keep_state:
             self.state = DRIVE
-        first_boundary = self.geometry.cell_m / 2 + self.config.sense_offset_m
+        first_boundary = self.geometry.cell_m / 2 + self.sense_offset_m
+        self._progress_history = []
         self._straight = _Straight(ref=self.encoders, t0=self.t, max_pwm=max_pwm, accel=accel,
                                    stop_m=stop_m, next_cell_m=first_boundary)
         self._spin = None
@@ -460,6 +469,7 @@ class MouseFirmware:
         if not keep_state:
             self.state = ROTATE
         self._straight = None
+        self._progress_history = []
         self._spin = _Spin(ref=self.encoders, t0=self.t, direction=direction,
                            target_counts=quarters * math.pi / 2 * self.counts_per_rad,
                            max_pwm=self.config.turn_pwm)
@@ -478,7 +488,8 @@ class MouseFirmware:
             return
         self._last_front = front
         cell_mm = self.geometry.cell_m * 1000
-        if self.front_at_centre_mm + 10 < front < self.front_at_centre_mm + cell_mm * 0.6:
+        low = max(self.front_at_centre_mm + 10, self.config.front_reliable_mm)
+        if low < front < self.front_at_centre_mm + cell_mm * 0.6:
             self._straight.stop_m = travelled + (front - self.front_at_centre_mm) / 1000
 
     def _motors(self, readings: Readings, dt: float) -> tuple[int, int]:
@@ -487,6 +498,34 @@ class MouseFirmware:
         if self._straight is not None:
             return self._drive_straight(readings, dt)
         return self._drive_spin(dt)
+
+    def _wheel_speed(self, progress_counts: float) -> float:
+        """Wheel speed (rad/s) along the current motion, from the last ~8 ms of counts."""
+        history = self._progress_history
+        history.append((self.t, progress_counts))
+        if len(history) > 5:
+            history.pop(0)
+        t0, p0 = history[0]
+        if self.t <= t0:
+            return 0.0
+        return (progress_counts - p0) / (self.t - t0) * 2 * math.pi / self.geometry.counts_per_wheel_rev
+
+    def _approach(self, cap_pwm: float, remaining_rad: float, speed: float,
+                  decel_rad_s2: float) -> float | None:
+        """PWM that brings a wheel to rest ``remaining_rad`` (wheel radians) ahead.
+
+        Tracks the braking curve ``w = sqrt(2 a d)``: feedforward from the motor
+        calibration plus speed feedback, so that the mouse brakes actively instead of
+        coasting on the motors' back-EMF; corrects an overshoot backwards. None once
+        stopped on the mark."""
+        cfg = self.config
+        tolerance = 0.0008 / self.geometry.wheel_radius_m  # 0.8 mm at the tyre
+        if abs(remaining_rad) <= tolerance and abs(speed) < 1.0:
+            return None
+        allowed = math.copysign(math.sqrt(2 * decel_rad_s2 * abs(remaining_rad)), remaining_rad)
+        pwm = (math.copysign(cfg.min_pwm, allowed) + cfg.pwm_per_wheel_rad_s * allowed
+               + cfg.speed_kp * (allowed - speed))
+        return max(-cap_pwm, min(cap_pwm, pwm))
 
     def _stopped(self) -> bool:
         """Brake until the wheels have stood still for 20 ms."""
@@ -506,15 +545,18 @@ class MouseFirmware:
     def _drive_straight(self, readings: Readings, dt: float) -> tuple[int, int]:
         s = self._straight
         cfg = self.config
+        r = self.geometry.wheel_radius_m
         travelled = self._travelled(s.ref)
+        speed = self._wheel_speed(travelled / self.m_per_count)
         base = min(s.max_pwm, cfg.min_pwm + s.accel * (self.t - s.t0))
         if s.stop_m is not None:
-            remaining = s.stop_m - travelled
-            if remaining <= 0.0005:
+            approach = self._approach(base, (s.stop_m - travelled) / r, speed,
+                                      cfg.decel_mps2 / r)
+            if approach is None:
                 if self._stopped():
                     self._finish_motion()
                 return 0, 0
-            base = min(base, cfg.min_pwm + cfg.decel_pwm_per_m * remaining)
+            base = approach
         steer = self._steering(readings, dt, s)
         return _pwm(base - steer), _pwm(base + steer)
 
@@ -560,15 +602,18 @@ class MouseFirmware:
             if self.t >= self._celebrate_until:
                 whole = 2 * math.pi * self.counts_per_rad
                 spin.target_counts = math.ceil((progress + 0.25 * whole) / whole) * whole
-            remaining_rad = math.inf
+            remaining_rad = 1e6
         else:
             remaining_rad = (spin.target_counts - progress) / self.counts_per_rad
-        if remaining_rad <= 0.004:
+        wheel_per_body = self.geometry.track_m / 2 / self.geometry.wheel_radius_m
+        speed = self._wheel_speed(progress)
+        peak = min(spin.max_pwm, cfg.min_pwm + cfg.accel_pwm_per_s * (self.t - spin.t0))
+        base = self._approach(peak, remaining_rad * wheel_per_body, speed,
+                              cfg.turn_decel_rad_s2 * wheel_per_body)
+        if base is None:
             if self._stopped():
                 self._finish_motion()
             return 0, 0
-        peak = min(spin.max_pwm, cfg.min_pwm + cfg.accel_pwm_per_s * (self.t - spin.t0))
-        base = min(peak, cfg.min_pwm + cfg.turn_decel_pwm_per_rad * remaining_rad)
         balance = cfg.turn_balance_kp * (d_right - d_left)
         return (_pwm(-spin.direction * (base + balance)),
                 _pwm(spin.direction * (base - balance)))

@@ -24,9 +24,11 @@
         <default class="wheel">
           <!-- The tyre meets the floor at one point under the axle, as a crowned tyre does:
                a sphere that touches only the floor (contype 1). A cylinder's two edge contacts
-               would scrub against every turn. Silicone on painted wood: friction 1 to 2. -->
+               would scrub against every turn. Silicone on painted wood: friction 1 to 2.
+               solref 4 ms: a stiff contact, so that the tyre sinks 0.02 mm, not 0.2 mm,
+               and the rolling radius stays the wheel's. -->
           <geom type="sphere" size="0.016" friction="1.5 0.005 0.0001" condim="3"
-                contype="1" conaffinity="1"/>
+                contype="1" conaffinity="1" solref="0.004 1"/>
         </default>
         <default class="bumper">
           <!-- what of the mouse can touch a wall (contype 2): chassis and wheel rims -->

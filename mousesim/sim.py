@@ -223,7 +223,7 @@ class Simulator:
         self._cone = self._cone_directions(config.tof.rays)
 
         self.touches = 0
-        self._touching = False
+        self._last_touch_s = -math.inf
         self.button_until_s = -1.0
         self.physics_steps = 0
         self.command = Command()
@@ -285,6 +285,9 @@ class Simulator:
                 raise PhysicsWarning(
                     f"MuJoCo warning {kind.name} at t={warnings[kind].lastinfo}: unstable physics")
 
+    TOUCH_GAP_S = 0.05
+    """A contact that resumes within this time belongs to the same episode (rubbing)."""
+
     def _count_touch(self) -> None:
         # Sampled once per control period: a touch is a contact episode, and
         # episodes last far longer than one period.
@@ -297,9 +300,10 @@ class Simulator:
         elif ncon:
             pairs = self.data.contact.geom[:ncon]
             touching = bool(np.isin(pairs, self._wall_geoms).any())
-        if touching and not self._touching:
-            self.touches += 1
-        self._touching = touching
+        if touching:
+            if self.time_s - self._last_touch_s > self.TOUCH_GAP_S:
+                self.touches += 1
+            self._last_touch_s = self.time_s
 
     # -- ToF -----------------------------------------------------------------
 
