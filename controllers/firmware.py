@@ -206,6 +206,7 @@ class MouseFirmware:
         self._wall_steer = 0.0
         self._enc_target = 0.0
         self._last_front: int | None = None
+        self._front_fresh = False
         self._speedrun_runs: list[tuple[int, int]] = []
         self._celebrate_until: float | None = None
 
@@ -217,6 +218,11 @@ class MouseFirmware:
         dt = dt if dt > 0 else 0.002
         self._last_t = self.t
         self.encoders = readings.encoders
+        # The ToF parts update every 20 to 33 ms and hold their value in between: a
+        # changed value is a fresh ranging, taken now.
+        front = readings.tof_mm.get("front")
+        self._front_fresh = front != self._last_front
+        self._last_front = front
         if self._first_loop:
             self._first_loop = False
             self._log_walls(readings, at_centre=True)
@@ -484,9 +490,8 @@ class MouseFirmware:
         """Stopping before a known front wall: trust the front ToF while it is in range."""
         front = readings.tof_mm.get("front")
         ahead = self.walls.wall(self.cell, self.heading)
-        if front is None or front == self._last_front or ahead is not True:
+        if front is None or not self._front_fresh or ahead is not True:
             return
-        self._last_front = front
         cell_mm = self.geometry.cell_m * 1000
         low = max(self.front_at_centre_mm + 10, self.config.front_reliable_mm)
         if low < front < self.front_at_centre_mm + cell_mm * 0.6:

@@ -10,7 +10,7 @@
 <mujoco model="mouse">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.0005" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <default>
     <default class="mouse">

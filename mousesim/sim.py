@@ -104,7 +104,7 @@ class ToFConfig:
 class SimConfig:
     """The simulated mouse and its imperfections. Every random draw comes from ``seed``."""
 
-    physics_period_s: float = 0.0005
+    physics_period_s: float = 0.001
     """MuJoCo timestep (s)."""
     control_period_s: float = 0.002
     """Firmware loop period (s); a whole multiple of the physics period."""
@@ -176,7 +176,8 @@ class Simulator:
         if world is None:
             from .world import scale_by_name
 
-            world = build(maze, scale_by_name(config.scale) if config.scale else None)
+            world = build(maze, scale_by_name(config.scale) if config.scale else None,
+                          rangefinders=False)
         self.world = world
         self.maze = maze
         self.model = model = world.model
@@ -204,18 +205,16 @@ class Simulator:
         self._root_dof = int(model.joint("mouse_root").dofadr[0])
         maze_body = model.body(MAZE_BODY).id
         floor = model.geom("floor").id
-        self._wall_geoms = np.array(
-            [g for g in range(model.ngeom) if model.geom_bodyid[g] == maze_body and g != floor])
-        mouse_bodies = {b for b in range(model.nbody) if model.body_rootid[b] == self._mouse_body}
-        self._mouse_geoms = np.array(
-            [g for g in range(model.ngeom) if model.geom_bodyid[g] in mouse_bodies])
+        # Walls and posts collide with the mouse only (contype 2), so any contact
+        # with one of them is the mouse touching a wall.
+        self._is_wall_geom = np.array(
+            [model.geom_bodyid[g] == maze_body and g != floor for g in range(model.ngeom)])
         self._ray_groups = np.zeros(6, dtype=np.uint8)
         self._ray_groups[WALL_GROUP] = 1
 
         # ToF sensors: site ids, parts, phase of their ranging cycle, held values.
         self.tof_names = config.tof.sensors
         self._tof_sites = [model.site(f"tof_{n}").id for n in self.tof_names]
-        self._tof_sensor_adr = [int(model.sensor(f"tof_{n}").adr[0]) for n in self.tof_names]
         self._tof_parts = [config.tof.part(n) for n in self.tof_names]
         self._tof_next = [float(self._rng.uniform(0, p.update_period_s)) for p in self._tof_parts]
         self._tof_mm = {n: p.out_of_range_mm for n, p in zip(self.tof_names, self._tof_parts)}
@@ -277,13 +276,16 @@ class Simulator:
         return (math.floor(q[self._wheel_qpos[0]] * per_rad + 1e-9),
                 math.floor(q[self._wheel_qpos[1]] * per_rad + 1e-9))
 
+    _BAD = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+            int(mujoco.mjtWarning.mjWARN_BADQPOS))
+
     def _check_warnings(self) -> None:
-        warnings = self.data.warning
-        for kind in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
-                     mujoco.mjtWarning.mjWARN_BADQPOS):
-            if warnings[kind].number:
-                raise PhysicsWarning(
-                    f"MuJoCo warning {kind.name} at t={warnings[kind].lastinfo}: unstable physics")
+        counts = self.data.warning.number
+        for kind in self._BAD:
+            if counts[kind]:
+                name = mujoco.mjtWarning(kind).name
+                raise PhysicsWarning(f"MuJoCo warning {name} at t={self.time_s:.3f} s: "
+                                     "unstable physics")
 
     TOUCH_GAP_S = 0.05
     """A contact that resumes within this time belongs to the same episode (rubbing)."""
@@ -292,14 +294,7 @@ class Simulator:
         # Sampled once per control period: a touch is a contact episode, and
         # episodes last far longer than one period.
         ncon = self.data.ncon
-        touching = False
-        if ncon > 4:
-            pairs = self.data.contact.geom[:ncon]
-            touching = bool(np.any(np.isin(pairs, self._wall_geoms).any(axis=1)
-                                   & np.isin(pairs, self._mouse_geoms).any(axis=1)))
-        elif ncon:
-            pairs = self.data.contact.geom[:ncon]
-            touching = bool(np.isin(pairs, self._wall_geoms).any())
+        touching = bool(ncon) and bool(self._is_wall_geom[self.data.contact.geom[:ncon]].any())
         if touching:
             if self.time_s - self._last_touch_s > self.TOUCH_GAP_S:
                 self.touches += 1
@@ -317,10 +312,10 @@ class Simulator:
         return np.array([[0, 0, 1], [s, 0, c], [-s, 0, c], [0, s, c], [0, -s, c]], dtype=float)
 
     def _true_range(self, index: int) -> float:
-        """Distance (m) from the sensor to the nearest wall along its rays, or inf."""
-        if len(self._cone) == 1:
-            value = float(self.data.sensordata[self._tof_sensor_adr[index]])
-            return math.inf if value < 0 else value
+        """Distance (m) from the sensor to the nearest wall along its rays, or inf.
+
+        The rays of MuJoCo's rangefinder (the site's +z axis), cast only at a
+        ranging; they see the maze (geom group 0), never the mouse itself."""
         site = self._tof_sites[index]
         origin = self.data.site_xpos[site]
         frame = self.data.site_xmat[site].reshape(3, 3)

@@ -230,9 +230,18 @@ def start_heading(maze: Maze) -> float:
     return math.pi / 2
 
 
-def build(maze: Maze, scale: MazeScale | None = None) -> World:
-    """Compile the world for ``maze``."""
+def build(maze: Maze, scale: MazeScale | None = None, *, rangefinders: bool = True) -> World:
+    """Compile the world for ``maze``.
+
+    ``rangefinders=False`` leaves out the ToF ``rangefinder`` sensors, which MuJoCo
+    would cast at every physics step: the simulator casts the same rays itself,
+    only when a part takes a new reading (every 20 to 33 ms).
+    """
     spec, scale = build_spec(maze, scale)
+    if not rangefinders:
+        for sensor in list(spec.sensors):
+            if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER:
+                spec.delete(sensor)
     model = spec.compile()
     x, y = cell_centre(maze.start, scale)
     return World(spec=spec, model=model, maze=maze, scale=scale,
