@@ -357,6 +357,8 @@ class MouseFirmware:
             self._finish_search()
             return
         self.leg_index += 1
+        if leg.target == "goal":
+            self.goal_reached = True
         if leg.celebrate:
             self.phase = CELEBRATE
             self._celebrate()

@@ -148,6 +148,77 @@ def cmd_drive(args) -> int:
     return 0
 
 
+def _mission_maze(args) -> mazes.Maze:
+    if args.maze and args.seed is not None:
+        raise UsageError("give --maze FILE or --seed N, not both")
+    if args.maze:
+        return mazes.load(args.maze)
+    if args.seed is None:
+        raise UsageError("give --maze FILE or --seed N")
+    width, height = args.size
+    try:
+        maze = mazegen.generate(args.seed, width, height)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    return maze.replace(name=f"generated-{width}x{height}-seed{args.seed}")
+
+
+def cmd_run(args) -> int:
+    import dataclasses
+
+    from .report import format_summary
+    from .runner import Mission, load_config
+
+    maze = _mission_maze(args)
+    config = load_config(args.config)
+    if args.time_limit is not None:
+        if not args.time_limit > 0:
+            raise UsageError(f"--time-limit must be positive, not {args.time_limit}")
+        config = dataclasses.replace(
+            config, run=dataclasses.replace(config.run, time_limit_s=args.time_limit))
+    try:
+        mission = Mission(maze, config, seed=args.seed or 0, strategy=args.strategy)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    interrupted = False
+    with _progress_bar(config.run.time_limit_s) as progress:
+        try:
+            report = mission.run(progress=progress)
+        except KeyboardInterrupt as stop:
+            interrupted = True
+            report = stop.args[0] if stop.args else mission.report()
+    if args.json:
+        mazes.write_atomic(args.json, (json.dumps(report, indent=2) + "\n").encode())
+    print(format_summary(report))
+    if interrupted:
+        return 130
+    return 0 if report["success"] else 1
+
+
+class _progress_bar:
+    """A tqdm bar over simulated time, on a terminal only."""
+
+    def __init__(self, total_s: float):
+        self.total_s = total_s
+
+    def __enter__(self):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=round(self.total_s), unit="sim s", disable=None, leave=False,
+                        bar_format="{desc} {bar} {n:.0f}/{total:.0f} sim s [{elapsed}]")
+        self.done = 0.0
+        return self.update
+
+    def update(self, phase: str, sim_time_s: float) -> None:
+        self.bar.set_description_str(f"{phase:>9}", refresh=False)
+        self.bar.update(sim_time_s - self.done)
+        self.done = sim_time_s
+
+    def __exit__(self, *exc):
+        self.bar.close()
+        return False
+
+
 def _fraction(text: str) -> float:
     try:
         value = float(text)
@@ -207,6 +278,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="TOML file with a [sim] table")
     p.add_argument("--json", help="write the time series here")
     p.set_defaults(func=cmd_drive)
+    p = commands.add_parser("run", help="the whole mission: explore, return, speedrun")
+    source = p.add_argument_group("maze (one of)")
+    source.add_argument("--maze", help="a maze file (.txt, .num, .maz)")
+    source.add_argument("--seed", type=int, help="generate a maze with this seed (also seeds "
+                        "the simulation's imperfections)")
+    p.add_argument("--size", type=parse_size, default=(16, 16), help="with --seed: 16, 32 or WxH")
+    p.add_argument("--strategy", help="as-raced, revised or proven (default: proven)")
+    p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
+    p.add_argument("--json", help="write the run report here")
+    p.add_argument("--time-limit", type=float, help="simulated seconds (default 600)")
+    p.set_defaults(func=cmd_run)
     return parser
 
 

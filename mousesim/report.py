@@ -1,0 +1,37 @@
+"""The run report's summary table, for people."""
+
+from __future__ import annotations
+
+
+def _fmt(value, unit: str = "", digits: int = 1) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}{unit}"
+    return f"{value}{unit}"
+
+
+def format_summary(report: dict) -> str:
+    """A few aligned lines: outcome, exploration, speedrun, quality, cost."""
+    explore, speedrun = report["explore"], report["speedrun"]
+    outcome = "SUCCESS" if report["success"] else f"FAILED: {report['failure']}"
+    w, h = report["size"]
+    rows = [
+        ("maze", f"{report['maze'] or '(unnamed)'} ({w}x{h}), strategy {report['strategy']}, "
+                 f"seed {report['seed']}"),
+        ("outcome", outcome),
+        ("explore", f"{_fmt(explore['sim_time_s'], ' s')}, {explore['steps']} cell moves, "
+                    f"{explore['cells_visited']} cells, {_fmt(explore['distance_m'], ' m', 2)}"),
+        ("speedrun", f"{_fmt(speedrun['sim_time_s'], ' s', 2)}, "
+                     f"{max(len(speedrun['path']) - 1, 0)} cell moves, "
+                     f"top speed {_fmt(speedrun['max_speed_mps'], ' m/s', 2)}, "
+                     f"goal {'reached' if speedrun['reached_goal'] else 'not reached'}"),
+        ("touches", str(report["touches"])),
+        ("wall errors", str(report["wall_map_errors"])),
+        ("time", f"{_fmt(report['sim_time_s'], ' s simulated')} in "
+                 f"{_fmt(report['wall_time_s'], ' s', 1)} "
+                 f"({_fmt(report['real_time_factor'], 'x real time')}), "
+                 f"{report['physics_steps']} physics steps"),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:>{width}}  {text}" for name, text in rows)

@@ -1,0 +1,151 @@
+"""The firmware's FSM, driven by scripted and kinematic readings: no physics."""
+
+import dataclasses
+
+import pytest
+
+from controllers.firmware import (
+    CELEBRATE, DONE, DRIVE, FAILED, IDLE, RACE, ROTATE, SPEEDRUN, WAIT, FirmwareConfig, MouseFirmware)
+from controllers.hal import Command, Readings
+from kinematic import KinematicMouse, geometry
+from mousesim import mazegen
+from mousesim.maze import Maze
+
+
+def firmware_for(maze, **changes) -> MouseFirmware:
+    return MouseFirmware(FirmwareConfig(geometry=geometry(maze), **changes))
+
+
+def fly(maze, firmware, seconds=400.0, press_after_s=0.5):
+    """Run the firmware on the kinematic mouse; the operator presses SW41 when it waits."""
+    mouse = KinematicMouse(maze)
+    readings = mouse.readings()
+    states, cells, waited = [], [], None
+    for _ in range(round(seconds / mouse.dt)):
+        command = firmware.loop(readings)
+        if not states or states[-1] != (firmware.state, firmware.sr_state):
+            states.append((firmware.state, firmware.sr_state))
+        if firmware.phase == WAIT:
+            waited = waited if waited is not None else mouse.t
+            if mouse.t - waited > press_after_s:
+                mouse.button_until = mouse.t + 0.05
+        if firmware.phase == RACE and (not cells or cells[-1] != mouse.cell):
+            cells.append(mouse.cell)
+        if firmware.phase in (DONE, FAILED):
+            break
+        readings = mouse.step(command)
+    return mouse, states, cells
+
+
+def test_idle_until_setup_then_drives_north():
+    maze = mazegen.generate(3, 5, 5)
+    firmware = firmware_for(maze)
+    assert firmware.state == IDLE
+    command = firmware.loop(Readings(t_ms=0, tof_mm={"front": 300, "left": 56, "right": 56},
+                                     encoders=(0, 0)))
+    assert firmware.state == DRIVE and firmware.heading == 0
+    assert command.pwm_left > 0 and command.pwm_right > 0
+    assert command.oled[0] == DRIVE and command.oled[1] == "dir N"
+    # the start cell's walls were logged: east and west walls, north open
+    assert firmware.walls.wall((0, 0), 1) is True and firmware.walls.wall((0, 0), 0) is False
+
+
+def test_whole_mission_on_the_kinematic_mouse():
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse, states, cells = fly(maze, firmware)
+    assert firmware.phase == DONE, firmware.message
+    assert (DRIVE, "") in states and (ROTATE, "") in states
+    assert (SPEEDRUN, "srDriving") in states
+    assert firmware.goal_reached
+    # the speedrun follows a shortest path of the true maze
+    assert len(cells) - 1 == maze.shortest_path_length()
+    assert cells[-1] in maze.goals
+    assert list(firmware.planned_path) == [tuple(c) for c in firmware.planned_path]
+    assert len(firmware.planned_path) - 1 == maze.shortest_path_length()
+    # the believed walls of every visited cell are the true ones
+    for cell in firmware.walls.visited:
+        for d in range(4):
+            assert firmware.walls.wall(cell, d) == maze.has_wall(cell, d), (cell, d)
+    assert firmware.turn_log, "turn decisions are logged during exploration"
+
+
+def test_speedrun_waits_for_sw41():
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = KinematicMouse(maze)
+    readings = mouse.readings()
+    for _ in range(200_000):
+        command = firmware.loop(readings)
+        if firmware.phase == WAIT:
+            break
+        readings = mouse.step(command)
+    assert firmware.phase == WAIT and firmware.state == IDLE
+    assert "SW41" in firmware.message
+    for _ in range(500):  # a second without the button: still waiting, motors off
+        command = firmware.loop(mouse.step(command))
+        assert firmware.state == IDLE and (command.pwm_left, command.pwm_right) == (0, 0)
+    mouse.button_until = mouse.t + 0.05
+    firmware.loop(mouse.step(command))
+    assert firmware.state == SPEEDRUN and firmware.phase == RACE
+
+
+def test_unreachable_goal_says_so_and_stays_idle():
+    maze = mazegen.generate(2, 5, 5)
+    # wall the goal cell in completely
+    g = maze.goals[0]
+    h = [list(r) for r in maze.horizontal]
+    v = [list(c) for c in maze.vertical]
+    h[g[1]][g[0]] = h[g[1] + 1][g[0]] = True
+    v[g[0]][g[1]] = v[g[0] + 1][g[1]] = True
+    sealed = maze.replace(horizontal=tuple(map(tuple, h)), vertical=tuple(map(tuple, v)))
+    firmware = firmware_for(sealed)
+    mouse, _, _ = fly(sealed, firmware, seconds=300)
+    assert firmware.phase == FAILED and firmware.state == IDLE
+    assert "NO PATH" in firmware.oled_lines()
+    assert mouse.t < 300  # it gave up, it did not wander until the time ran out
+    command = firmware.loop(mouse.readings())
+    assert (command.pwm_left, command.pwm_right) == (0, 0)
+
+
+@pytest.mark.parametrize("strategy", ["as-raced", "revised", "proven"])
+def test_strategies_complete_and_proven_is_optimal(strategy):
+    maze = mazegen.generate(11, 7, 7, mazegen.GeneratorConfig(loops=0.2))
+    firmware = firmware_for(maze, strategy=strategy)
+    _, _, cells = fly(maze, firmware, seconds=900)
+    assert firmware.phase == DONE
+    assert cells[-1] in maze.goals
+    if strategy == "proven":
+        assert len(cells) - 1 == maze.shortest_path_length()
+
+
+def test_command_validation():
+    with pytest.raises(ValueError, match="pwm_left"):
+        Command(pwm_left=300)
+    with pytest.raises(ValueError, match="pwm_right"):
+        Command(pwm_right=1.5)
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="valid: as-raced, revised, proven"):
+        FirmwareConfig(strategy="wall-follower")
+    with pytest.raises(ValueError, match="base_pwm"):
+        FirmwareConfig(base_pwm=0)
+    config = FirmwareConfig()
+    assert dataclasses.replace(config, base_pwm=90).base_pwm == 90
+
+
+def test_firmware_does_not_import_the_simulator():
+    import controllers.firmware as module
+
+    source = open(module.__file__).read()
+    for name in ("mujoco", "rerun", "mousesim", "dm_control"):
+        assert f"import {name}" not in source and f"from {name}" not in source
+
+
+def test_start_in_the_goal():
+    maze = Maze.from_cell_walls(1, 1, lambda c, d: True, goals=((0, 0),))
+    firmware = firmware_for(maze)
+    firmware.loop(Readings(t_ms=0, tof_mm={"front": 20, "left": 56, "right": 56}, encoders=(0, 0)))
+    # starting in the goal: arrived at once, and the celebration spin begins
+    assert firmware.goal_reached and firmware.phase == CELEBRATE and firmware.state == ROTATE
