@@ -85,6 +85,8 @@ class FirmwareConfig:
     """Motor calibration: PWM per rad/s of steady wheel speed (above min_pwm)."""
     speed_kp: float = 4.0
     """PWM per rad/s of wheel speed below or above the braking curve."""
+    brake_pwm: float = 35.0
+    """Largest PWM below the back-EMF when braking, so that the tyres keep their grip."""
     wall_kp: float = 900.0
     """Wall-centering PID: PWM per metre of lateral offset."""
     wall_ki: float = 0.0
@@ -532,6 +534,13 @@ class MouseFirmware:
         allowed = math.copysign(math.sqrt(2 * decel_rad_s2 * abs(remaining_rad)), remaining_rad)
         pwm = (math.copysign(cfg.min_pwm, allowed) + cfg.pwm_per_wheel_rad_s * allowed
                + cfg.speed_kp * (allowed - speed))
+        # Brake no harder than brake_pwm below the motor's back-EMF: beyond that the
+        # wheels lock, skid, and the encoders stop counting distance.
+        emf = cfg.pwm_per_wheel_rad_s * speed
+        if speed > 0:
+            pwm = max(pwm, emf - cfg.brake_pwm)
+        elif speed < 0:
+            pwm = min(pwm, emf + cfg.brake_pwm)
         return max(-cap_pwm, min(cap_pwm, pwm))
 
     def _stopped(self) -> bool:

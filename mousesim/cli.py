@@ -176,8 +176,16 @@ def cmd_run(args) -> int:
             raise UsageError(f"--time-limit must be positive, not {args.time_limit}")
         config = dataclasses.replace(
             config, run=dataclasses.replace(config.run, time_limit_s=args.time_limit))
+    observer = None
+    if args.rrd or args.spawn:
+        from viz.recorder import Recorder
+
+        if args.rrd_rate <= 0:
+            raise UsageError(f"--rrd-rate must be positive, not {args.rrd_rate}")
+        observer = Recorder(args.rrd, spawn=args.spawn, rate_hz=args.rrd_rate)
     try:
-        mission = Mission(maze, config, seed=args.seed or 0, strategy=args.strategy)
+        mission = Mission(maze, config, seed=args.seed or 0, strategy=args.strategy,
+                          observer=observer)
     except ValueError as error:
         raise UsageError(str(error)) from None
     interrupted = False
@@ -288,6 +296,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
     p.add_argument("--json", help="write the run report here")
     p.add_argument("--time-limit", type=float, help="simulated seconds (default 600)")
+    p.add_argument("--rrd", help="write a Rerun recording of the run here")
+    p.add_argument("--spawn", action="store_true", help="stream to a live Rerun viewer")
+    p.add_argument("--rrd-rate", type=float, default=50.0,
+                   help="poses and plots per simulated second in the recording (default 50)")
     p.set_defaults(func=cmd_run)
     return parser
 

@@ -199,6 +199,9 @@ class Simulator:
             float(1.0 + config.motor_mismatch * self._rng.standard_normal()) for _ in range(2))
         for side in ("left", "right"):
             model.geom(f"wheel_{side}_tyre").friction[0] = config.tyre_friction
+        # the motor driver: battery voltage times duty, times each motor's factor
+        self._volts_per_pwm = tuple(config.battery_voltage * f / PWM_MAX
+                                    for f in self.motor_factors)
 
         self._mouse_body = model.body("mouse").id
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
@@ -248,12 +251,10 @@ class Simulator:
     def step(self, command: Command) -> Readings:
         """Apply ``command`` for one control period; return the readings at its end."""
         self.command = command
-        battery = self.config.battery_voltage
-        for actuator, factor, pwm in zip(self._actuators, self.motor_factors,
-                                         (command.pwm_left, command.pwm_right)):
-            self.data.ctrl[actuator] = battery * factor * pwm / PWM_MAX
-        for _ in range(self.config.steps_per_control):
-            mujoco.mj_step(self.model, self.data)
+        scale = self._volts_per_pwm
+        self.data.ctrl[self._actuators] = (scale[0] * command.pwm_left,
+                                           scale[1] * command.pwm_right)
+        mujoco.mj_step(self.model, self.data, self.config.steps_per_control)
         self.physics_steps += self.config.steps_per_control
         self._check_warnings()
         self._count_touch()

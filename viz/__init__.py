@@ -1,0 +1,1 @@
+"""Rerun recording of runs: the only package that imports rerun."""
