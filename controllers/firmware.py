@@ -262,9 +262,7 @@ class MouseFirmware:
         s.next_cell_m += self.geometry.cell_m
         self.cell = step(self.cell, self.heading)
         self.cell_moves += 1
-        if self.state == SPEEDRUN:
-            if self.cell in self.goal_set and s.stop_m is None:
-                s.stop_m = travelled + self.geometry.cell_m / 2 - self.sense_offset_m
+        if self.state == SPEEDRUN:  # no wall logging: the path is planned
             return
         if self.cell not in self.walls.visited:
             self._log_walls(readings, at_centre=False)
@@ -432,17 +430,14 @@ class MouseFirmware:
             return
         direction, cells = self._speedrun_runs.pop(0)
         turn = (direction - self.heading) % 4
-        last = not self._speedrun_runs
         c = self.geometry.cell_m
 
         def drive() -> None:
             self.state = SPEEDRUN
             self.sr_state = SR_DRIVING
-            # from a centre: to the centre of the run's last cell; the last run
-            # stops when the goal cell is entered (see _track_cells)
-            stop = None if last else cells * c
+            # from a centre to the centre of the run's last cell, braking in time
             self._begin_straight(self.config.speedrun_pwm, self.config.speedrun_accel_pwm_per_s,
-                                 stop, keep_state=True)
+                                 cells * c, keep_state=True)
             self._after_stop = [self._next_speedrun_run]
 
         if turn:

@@ -3,7 +3,8 @@
 Entity paths mirror the world:
 
 - ``world/maze/walls``, ``world/maze/posts``, ``world/maze/floor`` (static boxes, to scale);
-- ``world/mouse`` (ground-truth pose), ``world/mouse/body`` (a box), ``world/trail``;
+- ``world/mouse`` (ground-truth pose), ``world/mouse/body`` (a box),
+  ``world/trail/recent`` (the last 2 s), ``world/trail/full`` (at the end);
 - ``world/tof/<sensor>``: each ToF ray from its sensor, as long as its reading;
 - ``mouse/tof/<sensor>`` (mm), ``mouse/encoders/<side>`` (counts),
   ``mouse/wheel_speed/<side>`` (rad/s), ``mouse/speed`` (m/s, truth);
@@ -118,6 +119,9 @@ class Recorder:
         if self._closed:
             return
         self._time(report.get("sim_time_s") or 0.0)
+        if self._trail:
+            self.rec.log("world/trail/full", rr.LineStrips3D([self._trail], colors=[250, 200, 40],
+                                                             radii=0.0015))
         self.rec.log("mission/report", rr.TextDocument(
             "```json\n" + json.dumps(report, indent=2) + "\n```", media_type="text/markdown"))
         outcome = "success" if report.get("success") else f"failed: {report.get('failure')}"
@@ -253,9 +257,10 @@ class Recorder:
         body = model.body("mouse").id
         pos = data.xpos[body]
         log("world/mouse", rr.Transform3D(translation=pos, quaternion=_quat_xyzw(data.xquat[body])))
+        # The trail: the last 2 s live; the whole of it once, at the end.
         self._trail.append([float(pos[0]), float(pos[1]), 0.002])
-        if len(self._trail) % 25 == 1:
-            log("world/trail", rr.LineStrips3D([self._trail], colors=[250, 200, 40], radii=0.002))
+        recent = self._trail[-round(2.0 / self.period_s):]
+        log("world/trail/recent", rr.LineStrips3D([recent], colors=[250, 200, 40], radii=0.002))
         log("map/mouse", rr.Points2D([[pos[0], pos[1]]], radii=self.cell * 0.12,
                                      colors=[250, 200, 40]))
         for name, mm in readings.tof_mm.items():

@@ -1,0 +1,81 @@
+"""The Rerun recording, read back with rerun's own reader."""
+
+import json
+
+import pytest
+
+from mousesim import mazegen
+from mousesim.runner import Mission
+from viz.recorder import Recorder, read_back
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rrd") / "run.rrd"
+    maze = mazegen.generate(7, 5, 5)
+    report = Mission(maze, seed=1, observer=Recorder(path)).run()
+    return path, report
+
+
+EXPECTED = {
+    "/world/maze/walls": "rerun.archetypes.Boxes3D",
+    "/world/mouse": "rerun.archetypes.Transform3D",
+    "/world/trail/full": "rerun.archetypes.LineStrips3D",
+    "/world/tof/front": "rerun.archetypes.LineStrips3D",
+    "/world/tof/left": "rerun.archetypes.LineStrips3D",
+    "/mouse/tof/front": "rerun.archetypes.Scalars",
+    "/mouse/encoders/left": "rerun.archetypes.Scalars",
+    "/mouse/wheel_speed/right": "rerun.archetypes.Scalars",
+    "/firmware/pid/wall/error": "rerun.archetypes.Scalars",
+    "/firmware/pid/encoder/output": "rerun.archetypes.Scalars",
+    "/firmware/state": "rerun.archetypes.TextLog",
+    "/firmware/oled": "rerun.archetypes.TextDocument",
+    "/map/believed_walls": "rerun.archetypes.LineStrips2D",
+    "/map/true_walls": "rerun.archetypes.LineStrips2D",
+    "/map/flood": "rerun.archetypes.Points2D",
+    "/map/planned_path": "rerun.archetypes.LineStrips2D",
+    "/mission/phase": "rerun.archetypes.TextLog",
+    "/mission/report": "rerun.archetypes.TextDocument",
+}
+
+
+def test_entity_paths_and_archetypes(recorded):
+    path, _ = recorded
+    archetypes = read_back(path)["archetypes"]
+    for entity, archetype in EXPECTED.items():
+        assert archetype in archetypes.get(entity, set()), entity
+
+
+def test_last_sim_time_matches_the_report(recorded):
+    path, report = recorded
+    assert report["success"]
+    assert read_back(path)["last_sim_time_s"] == pytest.approx(report["sim_time_s"], abs=1e-6)
+
+
+def test_recording_holds_the_blueprint_and_the_state_log(recorded):
+    from rerun.chunk import RrdReader
+
+    path, _ = recorded
+    reader = RrdReader(str(path))
+    assert reader.blueprints(), "a default blueprint is saved with the recording"
+    states = set()
+    for chunk in reader.stream().to_chunks():
+        if chunk.entity_path == "/firmware/state":
+            batch = chunk.to_record_batch()
+            column = [c for c in batch.schema.names if c.endswith("TextLog:text")][0]
+            for values in batch.column(column).to_pylist():
+                states.update(values)
+    assert {"DRIVE", "ROTATE", "IDLE", "SPEEDRUN srDriving"} <= states
+
+
+def test_rate_knob_and_bad_rate(tmp_path):
+    with pytest.raises(ValueError, match="rate_hz"):
+        Recorder(tmp_path / "x.rrd", rate_hz=0)
+    maze = mazegen.generate(7, 5, 5)
+    sizes = []
+    for rate in (10, 100):
+        path = tmp_path / f"r{rate}.rrd"
+        Mission(maze, seed=1, observer=Recorder(path, rate_hz=rate)).run()
+        sizes.append(path.stat().st_size)
+    assert sizes[1] > 2 * sizes[0]
+    assert json.dumps  # the report is JSON-serializable (checked in test_runner)

@@ -1,0 +1,143 @@
+"""End-to-end missions in the physics, small enough for CI, and the run command."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from mousesim import mazegen
+from mousesim.runner import Mission, MissionConfig, RunConfig, load_config, wall_map_errors
+
+SMALL = mazegen.generate(7, 5, 5)
+
+
+@pytest.fixture(scope="module")
+def small_report():
+    return Mission(SMALL, seed=1).run()
+
+
+def test_small_mission_succeeds_with_a_shortest_speedrun(small_report):
+    report = small_report
+    assert report["success"], report["failure"]
+    assert report["failure"] is None and report["phase"] == "done"
+    assert report["touches"] == 0 and report["wall_map_errors"] == 0
+    path = report["speedrun"]["path"]
+    assert len(path) - 1 == SMALL.shortest_path_length()
+    assert tuple(path[0]) == SMALL.start and tuple(path[-1]) in SMALL.goals
+    # consecutive cells of the true path are neighbours in the true maze
+    for a, b in zip(path, path[1:]):
+        assert tuple(b) in SMALL.neighbours(tuple(a))
+    assert report["speedrun"]["reached_goal"]
+    assert 0.2 < report["speedrun"]["max_speed_mps"] < 1.6
+    explore = report["explore"]
+    assert explore["steps"] >= 2 * SMALL.shortest_path_length()  # there and back at least
+    # every cell move is at least a cell of distance, give or take the turns' slack
+    assert explore["distance_m"] > 0.8 * 0.18 * explore["steps"]
+    assert report["sim_time_s"] > explore["sim_time_s"] + report["speedrun"]["sim_time_s"]
+    assert report["physics_steps"] == round(report["sim_time_s"] / 0.001)
+
+
+def test_report_fields(small_report):
+    for field in ("maze", "size", "strategy", "seed", "success", "failure", "touches", "explore",
+                  "speedrun", "wall_map_errors", "sim_time_s", "wall_time_s",
+                  "real_time_factor", "physics_steps"):
+        assert field in small_report
+    assert set(small_report["explore"]) == {"sim_time_s", "steps", "cells_visited", "distance_m"}
+    assert set(small_report["speedrun"]) == {"sim_time_s", "path", "reached_goal",
+                                             "max_speed_mps"}
+
+
+def test_same_seed_same_run():
+    maze = mazegen.generate(8, 5, 5)
+    a = Mission(maze, MissionConfig(run=RunConfig(time_limit_s=20)), seed=3).run()
+    b = Mission(maze, MissionConfig(run=RunConfig(time_limit_s=20)), seed=3).run()
+    for key in ("wall_time_s", "real_time_factor"):
+        a.pop(key), b.pop(key)
+    assert a == b
+
+
+def test_time_limit_stops_the_run_and_says_where():
+    report = Mission(SMALL, MissionConfig(run=RunConfig(time_limit_s=3)), seed=1).run()
+    assert not report["success"]
+    assert report["failure"] == "time limit of 3 s reached during the explore"
+    assert report["sim_time_s"] == pytest.approx(3.0, abs=0.003)
+
+
+def test_wall_map_errors_counts_each_wrong_wall_once():
+    maze = mazegen.generate(1, 5, 5)
+    belief = ([list(r) for r in maze.horizontal], [list(c) for c in maze.vertical])
+    assert wall_map_errors(belief, maze, {(1, 1), (1, 2)}) == 0
+    belief[0][2][1] = not maze.horizontal[2][1]  # the wall between (1, 1) and (1, 2)
+    assert wall_map_errors(belief, maze, {(1, 1), (1, 2)}) == 1
+    belief[0][2][1] = None
+    assert wall_map_errors(belief, maze, {(1, 1)}) == 0
+
+
+def test_config_file_changes_the_run(tmp_path):
+    path = tmp_path / "fast.toml"
+    path.write_text("[firmware]\nbase_pwm = 110\n[run]\ntime_limit_s = 4.0\n")
+    config = load_config(path)
+    assert config.firmware.base_pwm == 110 and config.run.time_limit_s == 4.0
+    slow = Mission(SMALL, MissionConfig(run=RunConfig(time_limit_s=4.0)), seed=1).run()
+    fast = Mission(SMALL, config, seed=1).run()
+    assert fast["explore"]["distance_m"] > slow["explore"]["distance_m"]
+
+
+def cli(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "mousesim", *map(str, args)],
+                          capture_output=True, text=True, timeout=600, check=False, **kwargs)
+
+
+def test_run_command_exit_status_json_and_summary(tmp_path, shared_mazes):
+    out = tmp_path / "report.json"
+    result = cli("run", "--seed", 7, "--size", "5x5", "--json", out)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(out.read_text())
+    assert report["success"] and report["size"] == [5, 5]
+    assert "SUCCESS" in result.stdout and "speedrun" in result.stdout
+
+
+def test_unsolvable_maze_fails_cleanly_inside_the_limit(tmp_path, shared_mazes):
+    out = tmp_path / "report.json"
+    result = cli("run", "--maze", shared_mazes / "classic" / "001.txt", "--json", out)
+    assert result.returncode == 1
+    report = json.loads(out.read_text())
+    assert report["failure"].startswith("firmware: NO PATH")
+    assert report["sim_time_s"] < 600
+    assert "Traceback" not in result.stderr
+
+
+def test_run_command_bad_input(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[firmware]\nbase_pwm = 999\n")
+    result = cli("run", "--seed", 1, "--size", "5x5", "--config", bad, "--json",
+                 tmp_path / "r.json")
+    assert result.returncode == 2 and "bad.toml" in result.stderr and "base_pwm" in result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "r.json").exists()
+    result = cli("run", "--seed", 1, "--strategy", "random")
+    assert result.returncode == 2 and "valid: as-raced, revised, proven" in result.stderr
+    result = cli("run")
+    assert result.returncode == 2 and "--maze" in result.stderr
+
+
+def test_interrupted_run_keeps_its_report_and_recording(tmp_path):
+    out, rrd = tmp_path / "report.json", tmp_path / "run.rrd"
+    proc = subprocess.Popen([sys.executable, "-m", "mousesim", "run", "--seed", "3",
+                             "--json", str(out), "--rrd", str(rrd)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (rrd.exists() and rrd.stat().st_size > 200_000):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    report = json.loads(out.read_text())
+    assert report["failure"].startswith("interrupted during the")
+    from viz.recorder import read_back
+
+    recording = read_back(rrd)
+    assert "/mission/report" in recording["archetypes"]
+    assert recording["last_sim_time_s"] == pytest.approx(report["sim_time_s"], abs=1e-6)
