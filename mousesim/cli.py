@@ -203,6 +203,54 @@ def cmd_run(args) -> int:
     return 0 if report["success"] else 1
 
 
+def cmd_batch(args) -> int:
+    import dataclasses
+
+    from tqdm import tqdm
+
+    from . import batch
+    from .runner import load_config
+
+    files = batch.maze_files(args.paths)
+    if not files:
+        raise UsageError("no maze files (.txt, .num, .maz) in the paths given")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs must be 1 or more, not {args.jobs}")
+    config = load_config(args.config)
+    if args.time_limit is not None:
+        config = dataclasses.replace(
+            config, run=dataclasses.replace(config.run, time_limit_s=args.time_limit))
+    from controllers.strategies import legs
+
+    if args.strategy:
+        try:
+            legs(args.strategy)
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+    bar = tqdm(total=len(files), unit="maze", disable=None)
+    failures = 0
+
+    def progress(report):
+        nonlocal failures
+        failures += not report["success"]
+        bar.set_postfix_str(f"{failures} failed", refresh=False)
+        bar.update(1)
+
+    try:
+        reports = batch.run_batch(files, config, seed=args.seed, strategy=args.strategy,
+                                  jobs=args.jobs, progress=progress)
+    finally:
+        bar.close()
+    summary = batch.summary(reports)
+    if args.json:
+        mazes.write_atomic(args.json, (json.dumps({"summary": summary, "runs": reports},
+                                                  indent=1) + "\n").encode())
+    if args.csv:
+        mazes.write_atomic(args.csv, batch.to_csv(reports).encode())
+    print(batch.format_summary(summary))
+    return 0 if failures == 0 else 1
+
+
 class _progress_bar:
     """A tqdm bar over simulated time, on a terminal only."""
 
@@ -301,6 +349,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rrd-rate", type=float, default=50.0,
                    help="poses and plots per simulated second in the recording (default 50)")
     p.set_defaults(func=cmd_run)
+
+    p = commands.add_parser("batch", help="missions on every maze of files and folders")
+    p.add_argument("paths", nargs="+", metavar="PATH")
+    p.add_argument("--strategy", help="as-raced, revised or proven (default: proven)")
+    p.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every run's imperfections")
+    p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
+    p.add_argument("--time-limit", type=float, help="simulated seconds per run (default 600)")
+    p.add_argument("--json", help="write the summary and every run report here")
+    p.add_argument("--csv", help="write one row per run here")
+    p.set_defaults(func=cmd_batch)
     return parser
 
 

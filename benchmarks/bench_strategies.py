@@ -1,0 +1,114 @@
+"""Strategies on real contest mazes and generated ones: the mission's figures.
+
+Run: python benchmarks/bench_strategies.py [--quick]
+(writes the "strategies" section of BENCHMARKS.md and out/strategies-*.json)
+
+- The default strategy, ``proven``, on every maze in ../shared/mazes/classic
+  and ../shared/mazes/halfsize and on 50 generated 16x16 mazes.
+- All three strategies on a fixed subset (every 4th classic maze, every 3rd
+  half-size maze, 10 generated): the comparison table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _markdown import machine, write_section  # noqa: E402
+
+from mousesim import batch, mazegen  # noqa: E402
+from mousesim import maze as mazes  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SHARED = ROOT.parent / "shared" / "mazes"
+OUT = ROOT / "out"
+
+
+def generated(count: int) -> list[Path]:
+    folder = OUT / "generated16"
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    for seed in range(count):
+        path = folder / f"gen16-{seed:03d}.txt"
+        if not path.exists():
+            mazes.save(mazegen.generate(seed).replace(name=path.stem), path)
+        files.append(path)
+    return files
+
+
+def solvable(files):
+    return [f for f in files if mazes.load(f).shortest_path_length() is not None]
+
+
+def run(label: str, files, strategy: str) -> dict:
+    done = [0]
+
+    def progress(report):
+        done[0] += 1
+        print(f"\r{label} {strategy}: {done[0]}/{len(files)}", end="", file=sys.stderr)
+
+    reports = batch.run_batch(files, strategy=strategy, progress=progress)
+    print(file=sys.stderr)
+    (OUT / f"strategies-{label}-{strategy}.json").write_text(json.dumps(reports, indent=1))
+    return batch.summary(reports)
+
+
+def pct(v):
+    return "-" if v is None else f"{100 * v:.1f}%"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true", help="a few mazes only, to try it out")
+    args = parser.parse_args()
+    OUT.mkdir(exist_ok=True)
+    classic = sorted((SHARED / "classic").glob("*.txt"))
+    half = sorted((SHARED / "halfsize").glob("*.txt"))
+    gen = generated(50)
+    if args.quick:
+        classic, half, gen = classic[:4], half[:2], gen[:2]
+
+    lines = ["## Strategies (`python benchmarks/bench_strategies.py`)", "",
+             f"Machine: {machine()}; seed 0 for every run; times are simulated seconds.", ""]
+    full = {"classic (solvable)": solvable(classic), "half-size (solvable)": solvable(half),
+            "generated 16x16": gen}
+    lines += ["### Default strategy (`proven`) on every maze", "",
+              "| mazes | runs | success | no touch | exact wall map | shortest speedrun "
+              "| median explore steps | median explore time (s) | median speedrun (s) "
+              "| median wall time (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    all_rows = []
+    for label, files in full.items():
+        s = run(label.split()[0], files, "proven")
+        all_rows.append(s)
+        lines.append(f"| {label} | {s['runs']} | {pct(s['success_rate'])} | "
+                     f"{pct(s['no_touch_rate'])} | {pct(s['wall_map_exact_rate'])} | "
+                     f"{pct(s['speedrun_shortest_rate'])} | {s['median_explore_steps']} | "
+                     f"{s['median_explore_time_s']} | {s['median_speedrun_time_s']} | "
+                     f"{s['median_wall_time_s']} |")
+    unsolvable = [f for f in classic if f not in full["classic (solvable)"]]
+    if unsolvable:
+        reports = batch.run_batch(unsolvable)
+        lines += ["", "Unsolvable mazes: " + "; ".join(
+            f"{Path(r['file']).name}: {r['failure']} at {r.get('sim_time_s')} s"
+            for r in reports)]
+
+    subset = solvable(classic[::4]) + solvable(half[::3]) + gen[:10]
+    lines += ["", f"### Strategies compared ({len(subset)} mazes: every 4th classic, every 3rd "
+              "half-size, 10 generated)", "",
+              "| strategy | success | median explore steps | median explore time (s) "
+              "| median speedrun (s) | shortest speedrun | touches |",
+              "|---|---|---|---|---|---|---|"]
+    for strategy in ("as-raced", "revised", "proven"):
+        s = run("subset", subset, strategy)
+        lines.append(f"| {strategy} | {pct(s['success_rate'])} | {s['median_explore_steps']} | "
+                     f"{s['median_explore_time_s']} | {s['median_speedrun_time_s']} | "
+                     f"{pct(s['speedrun_shortest_rate'])} | {s['touches_total']} |")
+    write_section("strategies", "\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

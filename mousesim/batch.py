@@ -1,0 +1,143 @@
+"""Many missions: every maze of some files and folders, in parallel processes.
+
+Each run depends only on its maze, its seed and the configuration, so the
+reports are the same whatever the number of worker processes (timing fields
+aside).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import statistics
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from . import maze as mazes
+from .errors import InputError
+from .runner import Mission, MissionConfig
+
+TIMING_FIELDS = ("wall_time_s", "real_time_factor")
+
+
+def maze_files(paths: Iterable[str | Path]) -> list[Path]:
+    """The maze files named, and those inside the folders named, sorted within each folder."""
+    files: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            files.extend(sorted(f for f in p.rglob("*") if f.suffix.lower() in mazes.FORMATS))
+        elif p.exists():
+            files.append(p)
+        else:
+            raise InputError(p, None, "no such file or folder")
+    return files
+
+
+def run_one(job: tuple[str, MissionConfig, int, str | None]) -> dict:
+    """One mission in a worker; a maze that cannot be read is a failed row, not a crash."""
+    path, config, seed, strategy = job
+    try:
+        maze = mazes.load(path)
+    except InputError as error:
+        return {"file": path, "maze": Path(path).stem, "success": False,
+                "failure": f"bad maze file: {error}"}
+    report = Mission(maze, config, seed=seed, strategy=strategy).run()
+    report["file"] = path
+    report["shortest_path_cells"] = maze.shortest_path_length()
+    return report
+
+
+def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: int = 0,
+              strategy: str | None = None, jobs: int | None = None,
+              progress: Callable[[dict], None] | None = None) -> list[dict]:
+    """Reports in the order of ``files``."""
+    config = config or MissionConfig()
+    jobs = max(1, jobs or os.cpu_count() or 1)
+    work = [(str(f), config, seed, strategy) for f in files]
+    reports: list[dict] = []
+    if jobs == 1:
+        for job in work:
+            reports.append(run_one(job))
+            if progress:
+                progress(reports[-1])
+        return reports
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for report in pool.map(run_one, work):
+            reports.append(report)
+            if progress:
+                progress(report)
+    return reports
+
+
+def _median(values: list) -> float | None:
+    values = [v for v in values if v is not None]
+    return round(statistics.median(values), 3) if values else None
+
+
+def summary(reports: list[dict]) -> dict:
+    """Success rate, touches, medians of exploration steps and speedrun time, and more."""
+    runs = [r for r in reports if "explore" in r]
+    n = len(reports)
+    succeeded = [r for r in runs if r["success"]]
+    optimal = [r for r in succeeded
+               if r.get("shortest_path_cells") is not None
+               and len(r["speedrun"]["path"]) - 1 == r["shortest_path_cells"]]
+    return {
+        "runs": n,
+        "success_rate": round(len(succeeded) / n, 4) if n else None,
+        "no_touch_rate": round(sum(r["touches"] == 0 for r in runs) / n, 4) if n else None,
+        "wall_map_exact_rate": (round(sum(r["wall_map_errors"] == 0 for r in runs) / n, 4)
+                                if n else None),
+        "speedrun_shortest_rate": round(len(optimal) / len(succeeded), 4) if succeeded else None,
+        "touches_total": sum(r["touches"] for r in runs),
+        "median_explore_steps": _median([r["explore"]["steps"] for r in succeeded]),
+        "median_explore_time_s": _median([r["explore"]["sim_time_s"] for r in succeeded]),
+        "median_speedrun_time_s": _median([r["speedrun"]["sim_time_s"] for r in succeeded]),
+        "median_wall_time_s": _median([r["wall_time_s"] for r in runs]),
+    }
+
+
+CSV_FIELDS = ("file", "maze", "size", "strategy", "seed", "success", "failure", "touches",
+              "explore_sim_time_s", "explore_steps", "explore_cells_visited",
+              "explore_distance_m", "speedrun_sim_time_s", "speedrun_cells",
+              "speedrun_reached_goal", "speedrun_max_speed_mps", "shortest_path_cells",
+              "wall_map_errors", "sim_time_s", "wall_time_s", "real_time_factor",
+              "physics_steps")
+
+
+def to_csv(reports: list[dict]) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, CSV_FIELDS, extrasaction="ignore")
+    writer.writeheader()
+    for r in reports:
+        row = dict(r)
+        row["size"] = "x".join(map(str, r.get("size", [])))
+        for part in ("explore", "speedrun"):
+            for key, value in (r.get(part) or {}).items():
+                row[f"{part}_{key}"] = value
+        if "speedrun" in r:
+            row["speedrun_cells"] = max(len(r["speedrun"]["path"]) - 1, 0)
+        writer.writerow(row)
+    return out.getvalue()
+
+
+def format_summary(s: dict) -> str:
+    def pct(v):
+        return "-" if v is None else f"{100 * v:.1f}%"
+
+    rows = [
+        ("runs", str(s["runs"])),
+        ("success", pct(s["success_rate"])),
+        ("no touch", pct(s["no_touch_rate"])),
+        ("exact wall map", pct(s["wall_map_exact_rate"])),
+        ("shortest speedrun", pct(s["speedrun_shortest_rate"])),
+        ("touches", str(s["touches_total"])),
+        ("median explore", f"{s['median_explore_steps']} cell moves, "
+                           f"{s['median_explore_time_s']} s"),
+        ("median speedrun", f"{s['median_speedrun_time_s']} s"),
+        ("median wall time", f"{s['median_wall_time_s']} s per run"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:>{width}}  {v}" for k, v in rows)
