@@ -144,6 +144,7 @@ class Mission:
         wall_start = time.perf_counter()
         truth = sim.truth()
         cell, position = truth.cell, (truth.x, truth.y)
+        c = sim.scale.cell
         self._visited.add(cell)
         readings = sim.readings()
         if self.observer:
@@ -153,21 +154,23 @@ class Mission:
             while True:
                 command = firmware.loop(readings)
                 readings = sim.step(command)
-                truth = sim.truth()
-                self._distance += math.hypot(truth.x - position[0], truth.y - position[1])
-                position = (truth.x, truth.y)
-                if truth.cell != cell:
-                    cell = truth.cell
+                x, y = sim.position()
+                self._distance += math.hypot(x - position[0], y - position[1])
+                position = (x, y)
+                here = (math.floor(x / c), math.floor(y / c))
+                if here != cell:
+                    cell = here
                     self._on_cell(cell)
-                self._on_phase(firmware.phase, truth)
+                self._on_phase(firmware.phase, sim)
                 if self.observer:
                     self.observer.step(sim, firmware, readings, command)
-                if progress is not None and truth.t_s >= next_progress:
-                    progress(self.phase, truth.t_s)
-                    next_progress = truth.t_s + 1.0
+                now = sim.time_s
+                if progress is not None and now >= next_progress:
+                    progress(self.phase, now)
+                    next_progress = now + 1.0
                 if self.phase in ("done", "failed"):
                     break
-                if truth.t_s >= limit - 1e-9:
+                if now >= limit - 1e-9:
                     self.failure = f"time limit of {limit:g} s reached during the {self.phase}"
                     break
         except PhysicsWarning as error:
@@ -193,8 +196,8 @@ class Mission:
                 self._reached_goal = True
                 self._speedrun_end_s = self.sim.time_s
 
-    def _on_phase(self, phase: str, truth) -> None:
-        now = truth.t_s
+    def _on_phase(self, phase: str, sim: Simulator) -> None:
+        now = sim.time_s
         if phase == fw.FAILED:
             self.failure = f"firmware: {self.firmware.message or 'failed'} (during the {self.phase})"
             self.phase = "failed"
@@ -213,9 +216,9 @@ class Mission:
             if phase == fw.RACE:
                 self.phase = "speedrun"
                 self._speedrun_start_s = now
-                self._speedrun_path = [truth.cell]
+                self._speedrun_path = [sim.truth().cell]
         elif self.phase == "speedrun":
-            self._max_speed = max(self._max_speed, truth.speed)
+            self._max_speed = max(self._max_speed, sim.truth().speed)
             if phase == fw.DONE:
                 self.phase = "done"
                 if not self._reached_goal:

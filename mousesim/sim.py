@@ -23,7 +23,7 @@ import numpy as np
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .maze import Maze
-from .world import MAZE_BODY, TOF_SENSORS, WALL_GROUP, MazeScale, World, build
+from .world import TOF_SENSORS, TOUCH_SENSOR, WALL_GROUP, MazeScale, World, build
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -206,12 +206,7 @@ class Simulator:
         self._mouse_body = model.body("mouse").id
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
         self._root_dof = int(model.joint("mouse_root").dofadr[0])
-        maze_body = model.body(MAZE_BODY).id
-        floor = model.geom("floor").id
-        # Walls and posts collide with the mouse only (contype 2), so any contact
-        # with one of them is the mouse touching a wall.
-        self._is_wall_geom = np.array(
-            [model.geom_bodyid[g] == maze_body and g != floor for g in range(model.ngeom)])
+        self._touch_adr = int(model.sensor(TOUCH_SENSOR).adr[0])
         self._ray_groups = np.zeros(6, dtype=np.uint8)
         self._ray_groups[WALL_GROUP] = 1
 
@@ -294,8 +289,7 @@ class Simulator:
     def _count_touch(self) -> None:
         # Sampled once per control period: a touch is a contact episode, and
         # episodes last far longer than one period.
-        ncon = self.data.ncon
-        touching = bool(ncon) and bool(self._is_wall_geom[self.data.contact.geom[:ncon]].any())
+        touching = self.data.sensordata[self._touch_adr] > 0
         if touching:
             if self.time_s - self._last_touch_s > self.TOUCH_GAP_S:
                 self.touches += 1
@@ -358,6 +352,11 @@ class Simulator:
         return int(min(max(round(reading * 1000), 0), part.out_of_range_mm))
 
     # -- ground truth ----------------------------------------------------------
+
+    def position(self) -> tuple[float, float]:
+        """Ground-truth x, y (m) of the mouse, the cheap part of :meth:`truth`."""
+        q = self.data.qpos
+        return (float(q[self._root_qpos]), float(q[self._root_qpos + 1]))
 
     def truth(self) -> GroundTruth:
         q = self.data.qpos[self._root_qpos:self._root_qpos + 7]

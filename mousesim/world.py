@@ -64,6 +64,8 @@ FLOOR_CONTACT = 1
 WALL_CONTACT = 2
 """Collision bit of walls and posts: the mouse's chassis and wheel rims."""
 MAZE_BODY = "maze"
+"""The body that holds every wall and post (the floor is the world's)."""
+TOUCH_SENSOR = "wall_contacts"
 TOF_SENSORS = ("front", "left", "right", "front_left", "front_right")
 
 
@@ -178,11 +180,11 @@ def build_spec(maze: Maze, scale: MazeScale | None = None) -> tuple[mujoco.MjSpe
     # Floor friction is low: MuJoCo takes the larger of two geoms' friction, so
     # the tyre sets tyre-floor friction and the skid sets skid-floor friction.
     half = [maze.width * c / 2 + t, maze.height * c / 2 + t, 0.005]
-    body = spec.worldbody.add_body(name=MAZE_BODY)
-    body.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                   pos=[maze.width * c / 2, maze.height * c / 2, -0.005],
                   friction=[0.1, 0.005, 0.0001], material="maze_floor", group=WALL_GROUP,
                   contype=FLOOR_CONTACT, conaffinity=FLOOR_CONTACT)
+    body = spec.worldbody.add_body(name=MAZE_BODY)
     for axis, line, first, last in wall_runs(maze):
         length = (last - first + 1) * c + t
         middle = (first + last + 1) / 2 * c
@@ -200,6 +202,10 @@ def build_spec(maze: Maze, scale: MazeScale | None = None) -> tuple[mujoco.MjSpe
                       friction=[0.3, 0.005, 0.0001], material="maze_post", group=WALL_GROUP,
                       contype=WALL_CONTACT, conaffinity=WALL_CONTACT)
 
+    # Contacts between the mouse and the walls or posts: the touch count's source.
+    spec.add_sensor(name=TOUCH_SENSOR, type=mujoco.mjtSensor.mjSENS_CONTACT,
+                    objtype=mujoco.mjtObj.mjOBJ_XBODY, objname="mouse",
+                    reftype=mujoco.mjtObj.mjOBJ_BODY, refname=MAZE_BODY, intprm=[1, 1, 1])  # data="found", reduce="mindist", num=1
     x, y = cell_centre(maze.start, scale)
     yaw = start_heading(maze)
     mouse = spec.body("mouse")
