@@ -67,7 +67,7 @@ class FirmwareConfig:
     """Exploration strategy: as-raced, revised or proven."""
     base_pwm: int = 70
     """DRIVE base PWM (about 0.4 m/s search speed)."""
-    speedrun_pwm: int = 130
+    speedrun_pwm: int = 110
     """SPEEDRUN base PWM: higher, below where the tyres slip at the chosen ramp."""
     turn_pwm: int = 55
     """Peak PWM of an in-place turn."""
