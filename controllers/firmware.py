@@ -93,6 +93,11 @@ class FirmwareConfig:
     wall_kd: float = 40.0
     """PWM per metre/second of lateral drift."""
     wall_limit_pwm: float = 25.0
+    heading_trust: float = 0.02
+    """Share of the encoder heading's error taken out per side ranging while centred
+    between two walls."""
+    wall_pid_speed_mps: float = 0.4
+    """Speed the wall PID gains are for (in a 180 mm cell; half that in a half-size maze)."""
     enc_kp: float = 1.5
     """Encoder PID: PWM per count of left/right difference."""
     enc_ki: float = 4.0
@@ -194,6 +199,8 @@ class MouseFirmware:
                            output_limit=config.enc_limit_pwm,
                            integral_limit=config.enc_limit_pwm / 2)
         self.encoders = (0, 0)
+        self.theta = 0.0
+        """Heading (rad, anticlockwise) since the start, integrated from the encoders."""
         self.t = 0.0
         self._last_t: float | None = None
         self._first_loop = True
@@ -219,6 +226,10 @@ class MouseFirmware:
         dt = self.t - self._last_t if self._last_t is not None else 0.002
         dt = dt if dt > 0 else 0.002
         self._last_t = self.t
+        # Heading from the encoders: the count difference turns the mouse.
+        d_left = readings.encoders[0] - self.encoders[0]
+        d_right = readings.encoders[1] - self.encoders[1]
+        self.theta = self.theta + (d_right - d_left) / 2 / self.counts_per_rad
         self.encoders = readings.encoders
         # The ToF parts update every 20 to 33 ms and hold their value in between: a
         # changed value is a fresh ranging, taken now.
@@ -461,22 +472,34 @@ class MouseFirmware:
         self._straight = _Straight(ref=self.encoders, t0=self.t, max_pwm=max_pwm, accel=accel,
                                    stop_m=stop_m, next_cell_m=first_boundary)
         self._spin = None
-        self._enc_target = 0.0
+        # the encoder PID holds the cardinal heading: its count-difference target
+        self._enc_target = (self._cardinal(self.heading) - self.theta) * 2 * self.counts_per_rad
         self.enc_pid.reset()
         self.wall_pid.reset()
         self._side_mode = ""
         self._wall_steer = 0.0
 
+    def _cardinal(self, heading: int) -> float:
+        """The encoder heading (rad) that faces ``heading`` (0 north .. 3 west)."""
+        quarters = (heading - self.geometry.start_heading) % 4
+        turns = round((self.theta + quarters * math.pi / 2) / (2 * math.pi))
+        return -quarters * math.pi / 2 + 2 * math.pi * turns
+
     def _begin_spin(self, turn: int, then, keep_state: bool = False) -> None:
-        """Turn in place: 1 right, 2 around, 3 left (quarter turns clockwise)."""
-        direction = 1 if turn == 3 else -1
-        quarters = 2 if turn == 2 else 1
+        """Turn in place: 1 right, 2 around, 3 left (quarter turns clockwise).
+
+        The turn ends on the cardinal heading by the encoders' reckoning, so that
+        it also takes out what heading error the last move left."""
+        angle = math.remainder(self._cardinal((self.heading + turn) % 4) - self.theta,
+                               2 * math.pi)
+        if turn == 2 and angle > 0:  # turn around clockwise, whatever the error
+            angle -= 2 * math.pi
         if not keep_state:
             self.state = ROTATE
         self._straight = None
         self._progress_history = []
-        self._spin = _Spin(ref=self.encoders, t0=self.t, direction=direction,
-                           target_counts=quarters * math.pi / 2 * self.counts_per_rad,
+        self._spin = _Spin(ref=self.encoders, t0=self.t, direction=1 if angle > 0 else -1,
+                           target_counts=abs(angle) * self.counts_per_rad,
                            max_pwm=self.config.turn_pwm)
 
         def done() -> None:
@@ -568,11 +591,15 @@ class MouseFirmware:
                     self._finish_motion()
                 return 0, 0
             base = approach
-        steer = self._steering(readings, dt, s)
+        steer = self._steering(readings, dt, s, speed * r)
         return _pwm(base - steer), _pwm(base + steer)
 
-    def _steering(self, readings: Readings, dt: float, s: _Straight) -> float:
-        """Wall-centering PID from the side ToF, then the encoder PID on the count difference."""
+    def _steering(self, readings: Readings, dt: float, s: _Straight, speed_mps: float) -> float:
+        """Wall-centering PID from the side ToF, then the encoder PID on the count difference.
+
+        The wall PID's output shrinks in proportion above the search speed: a
+        heading error moves the mouse sideways in proportion to its speed, so the
+        same gains would overcorrect, and oscillate, on a fast speedrun straight."""
         tof = readings.tof_mm
         left, right = tof.get("left", 1 << 16), tof.get("right", 1 << 16)
         has_left, has_right = left < self.side_centering_mm, right < self.side_centering_mm
@@ -597,10 +624,16 @@ class MouseFirmware:
                 self._last_side = (left, right)
                 self._last_side_t = self.t
                 self._wall_steer = self.wall_pid.update(0.0, offset_mm / 1000, max(since, dt))
+                if mode == "both" and abs(offset_mm) < 0.02 * self.geometry.cell_m * 1000:
+                    # centred between two walls: on average the mouse faces the
+                    # corridor, so the encoder heading drifts back to it slowly
+                    cardinal = self._cardinal(self.heading)
+                    self.theta += self.config.heading_trust * (cardinal - self.theta)
             # the encoder PID follows while the walls steer, so the two never fight
             self._enc_target = diff
             self.enc_pid.reset()
-            return self._wall_steer
+            reference = self.config.wall_pid_speed_mps * self.geometry.cell_m / 0.180
+            return self._wall_steer * min(1.0, reference / max(speed_mps, 1e-6))
         return self.enc_pid.update(self._enc_target, diff, dt)
 
     def _drive_spin(self, dt: float) -> tuple[int, int]:

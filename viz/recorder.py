@@ -56,7 +56,9 @@ def default_blueprint() -> rrb.Blueprint:
             ),
             column_shares=[3, 2, 1],
         ),
-        collapse_panels=True,
+        rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
     )
 
 
@@ -103,8 +105,10 @@ class Recorder:
         self.cell = sim.scale.cell
         self.rec.send_recording_name(f"{self.maze.name or 'maze'} {firmware.config.strategy}")
         self._log_static(sim)
-        self._time(0.0)
+        self._time(sim.time_s)
         self._log_changes(firmware)
+        self._log_live(sim, firmware, sim.readings())
+        self._next_sample = sim.time_s + self.period_s
 
     def step(self, sim, firmware, readings, command) -> None:
         t = sim.time_s
