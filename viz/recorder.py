@@ -6,7 +6,8 @@ Entity paths mirror the world:
 - ``world/mouse`` (ground-truth pose), ``world/mouse/body`` (a box),
   ``world/trail/recent`` (the last 2 s), ``world/trail/full`` (at the end);
 - ``world/tof/<sensor>``: each ToF ray from its sensor, as long as its reading;
-- ``mouse/tof/<sensor>`` (mm), ``mouse/encoders/<side>`` (counts),
+- ``mouse/tof/<sensor>`` (mm; a gap where the part reads out of range),
+  ``mouse/encoders/<side>`` (counts),
   ``mouse/wheel_speed/<side>`` (rad/s), ``mouse/speed`` (m/s, truth);
 - ``firmware/pid/<wall|encoder>/<error|p|i|d|output>``;
 - ``firmware/state`` (text log of FSM changes, srTurning/srDriving included),
@@ -277,15 +278,15 @@ class Recorder:
             log(f"world/tof/{name}", rr.LineStrips3D(
                 [[origin, origin + direction * length]],
                 colors=GREY if out_of_range else [255, 90, 90], radii=0.0015))
-            log(f"mouse/tof/{name}", rr.Scalars(mm))
+            # an out-of-range code (8190 or 255 mm) would flatten the plot: a gap instead
+            log(f"mouse/tof/{name}", rr.Scalars(math.nan if out_of_range else mm))
         for side, count, speed in zip(("left", "right"), readings.encoders, truth.wheel_speed):
             log(f"mouse/encoders/{side}", rr.Scalars(count))
             log(f"mouse/wheel_speed/{side}", rr.Scalars(speed))
         log("mouse/speed", rr.Scalars(truth.speed))
         for pid_name, pid in (("wall", firmware.wall_pid), ("encoder", firmware.enc_pid)):
             for term, value in pid.terms().items():
-                if math.isfinite(value):
-                    log(f"firmware/pid/{pid_name}/{term}", rr.Scalars(value))
+                log(f"firmware/pid/{pid_name}/{term}", rr.Scalars(value))
 
 
 def read_back(path: str | Path) -> dict:
