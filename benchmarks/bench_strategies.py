@@ -5,8 +5,9 @@ Run: python benchmarks/bench_strategies.py [--quick]
 
 - The default strategy, ``proven``, on every maze in ../shared/mazes/classic
   and ../shared/mazes/halfsize and on 50 generated 16x16 mazes.
-- All three strategies on a fixed subset (every 4th classic maze, every 3rd
-  half-size maze, 10 generated): the comparison table.
+- All three strategies on a fixed subset (every 6th of those classic mazes,
+  every 6th half-size maze, 5 generated): the comparison table.
+- ``--every N`` takes every Nth classic file only, for a shorter run.
 """
 
 from __future__ import annotations
@@ -63,9 +64,11 @@ def pct(v):
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="a few mazes only, to try it out")
+    parser.add_argument("--every", type=int, default=1,
+                        help="every Nth classic maze only (default: all of them)")
     args = parser.parse_args()
     OUT.mkdir(exist_ok=True)
-    classic = sorted((SHARED / "classic").glob("*.txt"))
+    classic = sorted((SHARED / "classic").glob("*.txt"))[::args.every]
     half = sorted((SHARED / "halfsize").glob("*.txt"))
     gen = generated(50)
     if args.quick:
@@ -73,7 +76,8 @@ def main() -> None:
 
     lines = ["## Strategies (`python benchmarks/bench_strategies.py`)", "",
              f"Machine: {machine()}; seed 0 for every run; times are simulated seconds.", ""]
-    full = {"classic (solvable)": solvable(classic), "half-size (solvable)": solvable(half),
+    every = f", every {args.every}th file" if args.every > 1 else ""
+    full = {f"classic (solvable{every})": solvable(classic), "half-size (solvable)": solvable(half),
             "generated 16x16": gen}
     lines += ["### Default strategy (`proven`) on every maze", "",
               "| mazes | runs | success | no touch | exact wall map | shortest speedrun "
@@ -81,23 +85,23 @@ def main() -> None:
               "| median wall time (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
     all_rows = []
     for label, files in full.items():
-        s = run(label.split()[0], files, "proven")
+        s = run(label.split()[0].replace("-", ""), files, "proven")
         all_rows.append(s)
         lines.append(f"| {label} | {s['runs']} | {pct(s['success_rate'])} | "
                      f"{pct(s['no_touch_rate'])} | {pct(s['wall_map_exact_rate'])} | "
                      f"{pct(s['speedrun_shortest_rate'])} | {s['median_explore_steps']} | "
                      f"{s['median_explore_time_s']} | {s['median_speedrun_time_s']} | "
                      f"{s['median_wall_time_s']} |")
-    unsolvable = [f for f in classic if f not in full["classic (solvable)"]]
+    unsolvable = [f for f in classic if mazes.load(f).shortest_path_length() is None]
     if unsolvable:
         reports = batch.run_batch(unsolvable)
         lines += ["", "Unsolvable mazes: " + "; ".join(
             f"{Path(r['file']).name}: {r['failure']} at {r.get('sim_time_s')} s"
             for r in reports)]
 
-    subset = solvable(classic[::4]) + solvable(half[::3]) + gen[:10]
-    lines += ["", f"### Strategies compared ({len(subset)} mazes: every 4th classic, every 3rd "
-              "half-size, 10 generated)", "",
+    subset = solvable(classic[::6]) + solvable(half[::6]) + gen[:5]
+    lines += ["", f"### Strategies compared ({len(subset)} mazes: every 6th of the classic "
+              "mazes above, every 6th half-size, 5 generated)", "",
               "| strategy | success | median explore steps | median explore time (s) "
               "| median speedrun (s) | shortest speedrun | touches |",
               "|---|---|---|---|---|---|---|"]
