@@ -51,14 +51,12 @@ def main() -> None:
         k = config.steps_per_control
         command = Command(pwm_left=40, pwm_right=42)
 
-        def closed():
+        def closed(sim=sim, command=command):
             for _ in range(PERIODS):
                 sim.step(command)
 
-        def raw():
-            m, d = sim.model, sim.data
-            for _ in range(PERIODS * k):
-                mujoco.mj_step(m, d)
+        def raw(m=sim.model, d=sim.data, steps=PERIODS * k):
+            mujoco.mj_step(m, d, steps)
 
         t_sim = median_time(closed)
         sim.reset()

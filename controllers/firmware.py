@@ -535,7 +535,8 @@ class MouseFirmware:
         t0, p0 = history[0]
         if self.t <= t0:
             return 0.0
-        return (progress_counts - p0) / (self.t - t0) * 2 * math.pi / self.geometry.counts_per_wheel_rev
+        counts_per_s = (progress_counts - p0) / (self.t - t0)
+        return counts_per_s * 2 * math.pi / self.geometry.counts_per_wheel_rev
 
     def _approach(self, cap_pwm: float, remaining_rad: float, speed: float,
                   decel_rad_s2: float) -> float | None:

@@ -95,7 +95,7 @@ def summary(reports: list[dict]) -> dict:
         "median_explore_steps": _median([r["explore"]["steps"] for r in succeeded]),
         "median_explore_time_s": _median([r["explore"]["sim_time_s"] for r in succeeded]),
         "median_speedrun_time_s": _median([r["speedrun"]["sim_time_s"] for r in succeeded]),
-        "median_wall_time_s": _median([r["wall_time_s"] for r in runs]),
+        "median_wall_time_s": _median([r.get("wall_time_s") for r in runs]),
     }
 
 

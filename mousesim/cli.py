@@ -251,6 +251,33 @@ def cmd_batch(args) -> int:
     return 0 if failures == 0 else 1
 
 
+def cmd_tune(args) -> int:
+    from pathlib import Path
+
+    from . import batch, tune
+    from .runner import load_config
+
+    files = batch.maze_files(args.mazes)
+    if not files:
+        raise UsageError("no maze files (.txt, .num, .maz) in --mazes")
+    if args.trials < 1 or args.jobs < 1:
+        raise UsageError("--trials and --jobs must be 1 or more")
+    base = load_config(args.config)
+    for f in files:
+        mazes.load(f)  # a bad maze file is reported now, not in a worker
+    study = tune.tune(files, args.trials, jobs=args.jobs, storage=args.storage,
+                      study_name=args.study, base=base, default_path=Path(args.journal))
+    best = study.best_trial
+    lines = [f"# mousesim tune: study {args.study!r}, best of {tune.completed(study)} trials,"
+             f" score {best.value:.2f} on {len(files)} mazes", "[firmware]"]
+    for name in tune.SEARCH_SPACE:
+        value = best.params[name]
+        lines.append(f"{name} = {value!r}")
+    mazes.write_atomic(args.out, ("\n".join(lines) + "\n").encode())
+    print(f"best score {best.value:.2f} (trial {best.number}); parameters in {args.out}")
+    return 0
+
+
 class _progress_bar:
     """A tqdm bar over simulated time, on a terminal only."""
 
@@ -360,6 +387,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", help="write the summary and every run report here")
     p.add_argument("--csv", help="write one row per run here")
     p.set_defaults(func=cmd_batch)
+
+    p = commands.add_parser("tune", help="tune the firmware's parameters with Optuna")
+    p.add_argument("--mazes", nargs="+", required=True, metavar="PATH")
+    p.add_argument("--trials", type=int, required=True, help="completed trials to reach")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes sharing the study")
+    p.add_argument("--storage", help="an RDB URL (postgresql://...) or a journal file path "
+                   "(default: --journal)")
+    p.add_argument("--journal", default="out/tune.journal", help="the default journal file")
+    p.add_argument("--study", default="mousesim", help="study name")
+    p.add_argument("--config", help="base TOML config the trials start from")
+    p.add_argument("--out", default="best.toml", help="where to write the best parameters")
+    p.set_defaults(func=cmd_tune)
     return parser
 
 

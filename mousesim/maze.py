@@ -201,7 +201,8 @@ TEXT_CELL_MARKS = {"S", "G"}
 def parse_text(text: str, path: str | os.PathLike | None = None) -> Maze:
     """Parse the mazefiles text format; raise :class:`MazeFormatError` on bad input."""
     if "\x00" in text:
-        raise MazeFormatError(path, f"byte {text.index(chr(0)) + 1}", "binary data, not a maze text")
+        raise MazeFormatError(path, f"byte {text.index(chr(0)) + 1}",
+                              "binary data, not a maze text")
     lines = text.splitlines()
     while lines and not lines[-1].strip():
         lines.pop()
@@ -297,7 +298,9 @@ def format_text(maze: Maze, path_cells: Iterable[Cell] = ()) -> str:
     out = []
     for y in range(maze.height, -1, -1):
         out.append(
-            "o" + "o".join("---" if maze.horizontal[y][x] else "   " for x in range(maze.width)) + "o"
+            "o"
+            + "o".join("---" if maze.horizontal[y][x] else "   " for x in range(maze.width))
+            + "o"
         )
         if y == 0:
             break
@@ -325,7 +328,8 @@ def format_text(maze: Maze, path_cells: Iterable[Cell] = ()) -> str:
 def parse_num(text: str, path: str | os.PathLike | None = None) -> Maze:
     """Parse the mms ``.num`` format: ``x y N E S W`` per cell, 1 for a wall."""
     if "\x00" in text:
-        raise MazeFormatError(path, f"byte {text.index(chr(0)) + 1}", "binary data, not a .num text")
+        raise MazeFormatError(path, f"byte {text.index(chr(0)) + 1}",
+                              "binary data, not a .num text")
     walls: dict[Cell, tuple[int, tuple[bool, bool, bool, bool]]] = {}
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
@@ -389,7 +393,8 @@ def parse_maz(data: bytes, path: str | os.PathLike | None = None) -> Maze:
                               f"a .maz file has {n * n} bytes, this one has {len(data)}")
     for index, byte in enumerate(data):
         if byte > 15:
-            raise MazeFormatError(path, f"byte {index + 1}", f"wall byte {byte:#04x} has bits above 15")
+            raise MazeFormatError(path, f"byte {index + 1}",
+                                  f"wall byte {byte:#04x} has bits above 15")
         x, y = divmod(index, n)
         for d, (dx, dy) in enumerate(DELTAS):
             nx, ny = x + dx, y + dy

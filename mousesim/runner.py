@@ -199,7 +199,8 @@ class Mission:
     def _on_phase(self, phase: str, sim: Simulator) -> None:
         now = sim.time_s
         if phase == fw.FAILED:
-            self.failure = f"firmware: {self.firmware.message or 'failed'} (during the {self.phase})"
+            message = self.firmware.message or "failed"
+            self.failure = f"firmware: {message} (during the {self.phase})"
             self.phase = "failed"
             return
         if self.phase in ("explore", "celebrate", "return"):

@@ -92,7 +92,8 @@ class ToFConfig:
         if self.noise_scale < 0:
             raise ValueError(f"noise_scale must be 0 or more, not {self.noise_scale}")
         if not 0 <= self.dropout_probability <= 1:
-            raise ValueError(f"dropout_probability must be within 0..1, not {self.dropout_probability}")
+            raise ValueError(
+                f"dropout_probability must be within 0..1, not {self.dropout_probability}")
         if self.rays not in (1, 5):
             raise ValueError(f"rays must be 1 or 5, not {self.rays}")
 

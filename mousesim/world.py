@@ -205,7 +205,8 @@ def build_spec(maze: Maze, scale: MazeScale | None = None) -> tuple[mujoco.MjSpe
     # Contacts between the mouse and the walls or posts: the touch count's source.
     spec.add_sensor(name=TOUCH_SENSOR, type=mujoco.mjtSensor.mjSENS_CONTACT,
                     objtype=mujoco.mjtObj.mjOBJ_XBODY, objname="mouse",
-                    reftype=mujoco.mjtObj.mjOBJ_BODY, refname=MAZE_BODY, intprm=[1, 1, 1])  # data="found", reduce="mindist", num=1
+                    reftype=mujoco.mjtObj.mjOBJ_BODY, refname=MAZE_BODY,
+                    intprm=[1, 1, 1])  # data="found", reduce="mindist", num=1
     x, y = cell_centre(maze.start, scale)
     yaw = start_heading(maze)
     mouse = spec.body("mouse")

@@ -10,7 +10,6 @@ from controllers.wallmap import EAST, NORTH, SOUTH, UNREACHABLE, WEST, WallMap
 from mousesim import mazegen
 from mousesim.maze import Maze
 
-
 # -- PID -------------------------------------------------------------------------------
 
 

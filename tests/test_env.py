@@ -7,10 +7,10 @@ import dm_env
 import numpy as np
 import pytest
 from dm_env import test_utils
+from helpers import open_maze
 
 from controllers.firmware import FirmwareConfig, MouseFirmware
 from controllers.wallmap import step as step_to
-from helpers import open_maze
 from mousesim import mazegen
 from mousesim.env import MouseEnv, goal_quickly_reward
 from mousesim.runner import geometry_for

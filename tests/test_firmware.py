@@ -3,11 +3,22 @@
 import dataclasses
 
 import pytest
+from kinematic import KinematicMouse, geometry
 
 from controllers.firmware import (
-    CELEBRATE, DONE, DRIVE, FAILED, IDLE, RACE, ROTATE, SPEEDRUN, WAIT, FirmwareConfig, MouseFirmware)
+    CELEBRATE,
+    DONE,
+    DRIVE,
+    FAILED,
+    IDLE,
+    RACE,
+    ROTATE,
+    SPEEDRUN,
+    WAIT,
+    FirmwareConfig,
+    MouseFirmware,
+)
 from controllers.hal import Command, Readings
-from kinematic import KinematicMouse, geometry
 from mousesim import mazegen
 from mousesim.maze import Maze
 
@@ -138,7 +149,8 @@ def test_config_validation():
 def test_firmware_does_not_import_the_simulator():
     import controllers.firmware as module
 
-    source = open(module.__file__).read()
+    with open(module.__file__) as f:
+        source = f.read()
     for name in ("mujoco", "rerun", "mousesim", "dm_control"):
         assert f"import {name}" not in source and f"from {name}" not in source
 

@@ -70,7 +70,8 @@ def wall_distance_ahead(sim, name):
     return best
 
 
-@pytest.mark.parametrize("pose", [(0.09, 0.09, 90), (0.5, 0.3, 0), (0.7, 1.1, 200), (1.0, 0.2, -60)])
+@pytest.mark.parametrize("pose", [(0.09, 0.09, 90), (0.5, 0.3, 0), (0.7, 1.1, 200),
+                                  (1.0, 0.2, -60)])
 def test_tof_matches_the_geometry(pose):
     sim = Simulator(open_maze(), SimConfig(tof=ToFConfig(
         sensors=("front", "left", "right", "front_left", "front_right"))), seed=7)

@@ -22,7 +22,8 @@ def test_runs_cover_every_wall_exactly_once():
     for axis, line, first, last in world.wall_runs(maze):
         for i in range(first, last + 1):
             covered[(axis, line, i)] = covered.get((axis, line, i), 0) + 1
-    expected = {("h", y, x) for y, row in enumerate(maze.horizontal) for x, w in enumerate(row) if w}
+    expected = {("h", y, x) for y, row in enumerate(maze.horizontal)
+                for x, w in enumerate(row) if w}
     expected |= {("v", x, y) for x, col in enumerate(maze.vertical) for y, w in enumerate(col) if w}
     assert set(covered) == expected and set(covered.values()) == {1}
 

@@ -130,8 +130,8 @@ class Recorder:
         self.rec.log("mission/report", rr.TextDocument(
             "```json\n" + json.dumps(report, indent=2) + "\n```", media_type="text/markdown"))
         outcome = "success" if report.get("success") else f"failed: {report.get('failure')}"
-        self.rec.log("mission/phase", rr.TextLog(f"end: {outcome}",
-                                                 level="INFO" if report.get("success") else "ERROR"))
+        level = "INFO" if report.get("success") else "ERROR"
+        self.rec.log("mission/phase", rr.TextLog(f"end: {outcome}", level=level))
         self.close()
 
     def close(self) -> None:

@@ -1,0 +1,99 @@
+"""Throughput: closed loop against raw mj_step, floodfill, world build, batch on all cores.
+
+Run: python benchmarks/bench_throughput.py   (writes the "throughput" section of BENCHMARKS.md)
+
+Ratios are measured in one process on the same model, medians over repeats.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _markdown import machine, write_section  # noqa: E402
+
+from controllers.wallmap import WallMap  # noqa: E402
+from mousesim import batch, mazegen, world  # noqa: E402
+from mousesim import maze as mazes  # noqa: E402
+from mousesim.runner import Mission, MissionConfig, RunConfig  # noqa: E402
+
+SHARED = Path(__file__).resolve().parent.parent.parent / "shared" / "mazes"
+
+
+def median(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def closed_loop_ratio(maze) -> tuple[float, float, float]:
+    """Closed-loop wall time per simulated second, raw mj_step's, and their ratio."""
+    seconds = 20.0
+    config = MissionConfig(run=RunConfig(time_limit_s=seconds))
+    closed = median(lambda: Mission(maze, config, seed=1).run(), 3)
+    mission = Mission(maze, config, seed=1)
+    model, data = mission.sim.model, mission.sim.data
+    steps = round(seconds / model.opt.timestep)
+    raw = median(lambda: mujoco.mj_step(model, data, steps), 3)
+    return closed / seconds, raw / seconds, raw / closed
+
+
+def main() -> None:
+    maze16 = mazes.load(SHARED / "classic" / "AAMC15Maze.txt")
+    closed_s, raw_s, ratio = closed_loop_ratio(maze16)
+    mission = median(lambda: Mission(maze16, seed=0).run(), 3)
+
+    floods = {}
+    for size in (16, 32):
+        m = mazegen.generate(1, size)
+        walls = WallMap(size, size)
+        for cell in m.cells():
+            for d in range(4):
+                walls.set_wall(cell, d, m.has_wall(cell, d))
+        floods[size] = median(lambda w=walls, g=m.goals: w.flood(g, optimistic=True), 51)
+    build = {size: median(lambda s=size: world.build(mazegen.generate(1, s)), 21)
+             for size in (16, 32)}
+
+    with tempfile.TemporaryDirectory() as folder:
+        files = []
+        for seed in range(8):
+            path = Path(folder) / f"m{seed}.txt"
+            mazes.save(mazegen.generate(seed, 8, 8), path)
+            files.append(path)
+        throughput = {jobs: len(files) / median(lambda j=jobs: batch.run_batch(files, jobs=j), 1)
+                      for jobs in (1, os.cpu_count() or 1)}
+
+    jobs_n = max(throughput)
+    lines = [
+        "## Throughput (`python benchmarks/bench_throughput.py`)", "",
+        f"Machine: {machine()}. Medians in one process.", "",
+        "| measure | value |", "|---|---|",
+        f"| closed loop (firmware + sensors + physics) per simulated second | "
+        f"{closed_s * 1e3:.0f} ms ({1 / closed_s:.1f}x real time) |",
+        f"| raw `mj_step` on the same model per simulated second | {raw_s * 1e3:.0f} ms |",
+        f"| closed loop / raw `mj_step` throughput | {ratio:.2f} (aim: 0.5 or more) |",
+        f"| 16x16 mission (AAMC15Maze, proven), wall time on one core | {mission:.1f} s "
+        "(aim: 15 s or less) |",
+        f"| optimistic floodfill, 16x16 / 32x32 | {floods[16] * 1e3:.2f} ms / "
+        f"{floods[32] * 1e3:.2f} ms |",
+        f"| world build, 16x16 / 32x32 | {build[16] * 1e3:.1f} ms / {build[32] * 1e3:.1f} ms |",
+        f"| batch of 8 generated 8x8 missions, 1 process | {throughput[1] * 60:.1f} missions/min |",
+        f"| the same, {jobs_n} processes | {throughput[jobs_n] * 60:.1f} missions/min "
+        f"({throughput[jobs_n] / throughput[1]:.2f}x) |",
+    ]
+    write_section("throughput", "\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
