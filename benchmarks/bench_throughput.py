@@ -48,10 +48,24 @@ def closed_loop_ratio(maze) -> tuple[float, float, float]:
     return closed / seconds, raw / seconds, raw / closed
 
 
+def recording_overhead(maze) -> tuple[float, float]:
+    """Wall time of the same run without and with the recorder (default rate)."""
+    from viz.recorder import Recorder
+
+    config = MissionConfig(run=RunConfig(time_limit_s=60.0))
+    plain = median(lambda: Mission(maze, config, seed=1).run(), 3)
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "run.rrd"
+        with_rrd = median(lambda: Mission(maze, config, seed=1,
+                                          observer=Recorder(path)).run(), 3)
+    return plain, with_rrd
+
+
 def main() -> None:
     maze16 = mazes.load(SHARED / "classic" / "AAMC15Maze.txt")
     closed_s, raw_s, ratio = closed_loop_ratio(maze16)
     mission = median(lambda: Mission(maze16, seed=0).run(), 3)
+    recorded = recording_overhead(maze16)
 
     floods = {}
     for size in (16, 32):
@@ -84,6 +98,9 @@ def main() -> None:
         f"| closed loop / raw `mj_step` throughput | {ratio:.2f} (aim: 0.5 or more) |",
         f"| 16x16 mission (AAMC15Maze, proven), wall time on one core | {mission:.1f} s "
         "(aim: 15 s or less) |",
+        f"| 60 s of the same mission without / with the Rerun recorder (50 Hz) | "
+        f"{recorded[0]:.2f} s / {recorded[1]:.2f} s: "
+        f"+{100 * (recorded[1] / recorded[0] - 1):.0f}% (aim: 25% or less) |",
         f"| optimistic floodfill, 16x16 / 32x32 | {floods[16] * 1e3:.2f} ms / "
         f"{floods[32] * 1e3:.2f} ms |",
         f"| world build, 16x16 / 32x32 | {build[16] * 1e3:.1f} ms / {build[32] * 1e3:.1f} ms |",

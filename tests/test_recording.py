@@ -21,13 +21,12 @@ EXPECTED = {
     "/world/maze/walls": "rerun.archetypes.Boxes3D",
     "/world/mouse": "rerun.archetypes.Transform3D",
     "/world/trail/full": "rerun.archetypes.LineStrips3D",
-    "/world/tof/front": "rerun.archetypes.LineStrips3D",
-    "/world/tof/left": "rerun.archetypes.LineStrips3D",
-    "/mouse/tof/front": "rerun.archetypes.Scalars",
-    "/mouse/encoders/left": "rerun.archetypes.Scalars",
-    "/mouse/wheel_speed/right": "rerun.archetypes.Scalars",
-    "/firmware/pid/wall/error": "rerun.archetypes.Scalars",
-    "/firmware/pid/encoder/output": "rerun.archetypes.Scalars",
+    "/world/tof": "rerun.archetypes.LineStrips3D",
+    "/mouse/tof": "rerun.archetypes.Scalars",
+    "/mouse/encoders": "rerun.archetypes.Scalars",
+    "/mouse/wheel_speed": "rerun.archetypes.Scalars",
+    "/firmware/pid/wall": "rerun.archetypes.Scalars",
+    "/firmware/pid/encoder": "rerun.archetypes.Scalars",
     "/firmware/state": "rerun.archetypes.TextLog",
     "/firmware/oled": "rerun.archetypes.TextDocument",
     "/map/believed_walls": "rerun.archetypes.LineStrips2D",
@@ -44,6 +43,9 @@ def test_entity_paths_and_archetypes(recorded):
     archetypes = read_back(path)["archetypes"]
     for entity, archetype in EXPECTED.items():
         assert archetype in archetypes.get(entity, set()), entity
+    # the plots name their series: the PID terms, the sensors
+    assert "rerun.archetypes.SeriesLines" in archetypes["/firmware/pid/wall"]
+    assert "rerun.archetypes.SeriesLines" in archetypes["/mouse/tof"]
 
 
 def test_last_sim_time_matches_the_report(recorded):

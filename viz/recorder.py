@@ -5,11 +5,11 @@ Entity paths mirror the world:
 - ``world/maze/walls``, ``world/maze/posts``, ``world/maze/floor`` (static boxes, to scale);
 - ``world/mouse`` (ground-truth pose), ``world/mouse/body`` (a box),
   ``world/trail/recent`` (the last 2 s), ``world/trail/full`` (at the end);
-- ``world/tof/<sensor>``: each ToF ray from its sensor, as long as its reading;
-- ``mouse/tof/<sensor>`` (mm; a gap where the part reads out of range),
-  ``mouse/encoders/<side>`` (counts),
-  ``mouse/wheel_speed/<side>`` (rad/s), ``mouse/speed`` (m/s, truth);
-- ``firmware/pid/<wall|encoder>/<error|p|i|d|output>``;
+- ``world/tof``: each ToF ray from its sensor, as long as its reading;
+- ``mouse/tof`` (mm, one series per sensor; a gap where a part reads out of range),
+  ``mouse/encoders`` (counts, left and right), ``mouse/wheel_speed`` (rad/s),
+  ``mouse/speed`` (m/s, truth);
+- ``firmware/pid/wall`` and ``firmware/pid/encoder``: the series error, p, i, d, output;
 - ``firmware/state`` (text log of FSM changes, srTurning/srDriving included),
   ``firmware/oled`` (the OLED lines);
 - ``map/true_walls``, ``map/believed_walls`` (wrong walls in red),
@@ -31,6 +31,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 TIMELINE = "sim_time"
+PID_TERMS = ["error", "p", "i", "d", "output"]
 GREY, WHITE, RED, GREEN = [90, 90, 90], [235, 235, 235], [230, 40, 40], [60, 200, 90]
 
 
@@ -48,6 +49,7 @@ def default_blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(name="encoder PID", origin="firmware/pid/encoder"),
                 rrb.TimeSeriesView(name="wheel speeds (rad/s)", origin="mouse/wheel_speed"),
                 rrb.TimeSeriesView(name="ToF (mm)", origin="mouse/tof"),
+                rrb.TimeSeriesView(name="encoders (counts)", origin="mouse/encoders"),
             ),
             rrb.Vertical(
                 rrb.TextLogView(name="FSM state", origin="firmware/state"),
@@ -176,6 +178,12 @@ class Recorder:
         body = model.geom("chassis_collision")
         log("world/mouse/body", rr.Boxes3D(centers=[body.pos], half_sizes=[body.size],
                                            colors=[40, 140, 60]), static=True)
+        tof_names = list(self.sim.config.tof.sensors)
+        log("mouse/tof", rr.SeriesLines(names=[f"{n} (mm)" for n in tof_names]), static=True)
+        log("mouse/encoders", rr.SeriesLines(names=["left", "right"]), static=True)
+        log("mouse/wheel_speed", rr.SeriesLines(names=["left", "right"]), static=True)
+        for pid_name in ("wall", "encoder"):
+            log(f"firmware/pid/{pid_name}", rr.SeriesLines(names=PID_TERMS), static=True)
         log("map/true_walls", rr.LineStrips2D(self._wall_segments(
             self.maze.horizontal, self.maze.vertical), colors=GREY, radii=0.002), static=True)
         c = self.cell
@@ -268,26 +276,24 @@ class Recorder:
         log("world/trail/recent", rr.LineStrips3D([recent], colors=[250, 200, 40], radii=0.002))
         log("map/mouse", rr.Points2D([[pos[0], pos[1]]], radii=self.cell * 0.12,
                                      colors=[250, 200, 40]))
+        strips, colors, values = [], [], []
         for name, mm in readings.tof_mm.items():
             site = model.site(f"tof_{name}").id
             origin = data.site_xpos[site]
             direction = data.site_xmat[site].reshape(3, 3)[:, 2]
             part = sim.config.tof.part(name)
-            length = min(mm / 1000, part.max_range_m)
             out_of_range = mm >= part.out_of_range_mm
-            log(f"world/tof/{name}", rr.LineStrips3D(
-                [[origin, origin + direction * length]],
-                colors=GREY if out_of_range else [255, 90, 90], radii=0.0015))
+            strips.append([origin, origin + direction * min(mm / 1000, part.max_range_m)])
+            colors.append(GREY if out_of_range else [255, 90, 90])
             # an out-of-range code (8190 or 255 mm) would flatten the plot: a gap instead
-            log(f"mouse/tof/{name}", rr.Scalars(math.nan if out_of_range else mm))
-        for side, count, speed in zip(("left", "right"), readings.encoders, truth.wheel_speed):
-            log(f"mouse/encoders/{side}", rr.Scalars(count))
-            log(f"mouse/wheel_speed/{side}", rr.Scalars(speed))
+            values.append(math.nan if out_of_range else mm)
+        log("world/tof", rr.LineStrips3D(strips, colors=colors, radii=0.0015))
+        log("mouse/tof", rr.Scalars(values))
+        log("mouse/encoders", rr.Scalars(readings.encoders))
+        log("mouse/wheel_speed", rr.Scalars(truth.wheel_speed))
         log("mouse/speed", rr.Scalars(truth.speed))
         for pid_name, pid in (("wall", firmware.wall_pid), ("encoder", firmware.enc_pid)):
-            for term, value in pid.terms().items():
-                log(f"firmware/pid/{pid_name}/{term}", rr.Scalars(value))
-
+            log(f"firmware/pid/{pid_name}", rr.Scalars(list(pid.terms().values())))
 
 def read_back(path: str | Path) -> dict:
     """Entity paths, their archetypes and the last sim_time of a recording (for tests)."""
