@@ -8,15 +8,13 @@ hold on a shared, noisy machine.
 
 from __future__ import annotations
 
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import mujoco
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _markdown import machine, write_section  # noqa: E402
+from _common import machine, median_time, write_section  # noqa: E402
 
 from controllers.hal import Command  # noqa: E402
 from mousesim import mazegen, world  # noqa: E402
@@ -24,15 +22,6 @@ from mousesim.sim import SimConfig, Simulator, ToFConfig  # noqa: E402
 
 REPEATS = 7
 PERIODS = 2000  # control periods per repeat (4 s simulated)
-
-
-def median_time(fn, repeats=REPEATS) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> None:
@@ -58,9 +47,9 @@ def main() -> None:
         def raw(m=sim.model, d=sim.data, steps=PERIODS * k):
             mujoco.mj_step(m, d, steps)
 
-        t_sim = median_time(closed)
+        t_sim = median_time(closed, REPEATS)
         sim.reset()
-        t_raw = median_time(raw)
+        t_raw = median_time(raw, REPEATS)
         rows.append((label, t_raw / (PERIODS * k) * 1e6, t_sim / PERIODS * 1e6,
                      (t_sim - t_raw) / PERIODS * 1e6, t_sim / t_raw, k / t_sim * PERIODS))
 
@@ -69,7 +58,7 @@ def main() -> None:
     d = mujoco.MjData(with_rf.model)
     mujoco.mj_resetDataKeyframe(with_rf.model, d, 0)
     d.ctrl[:] = 2.0
-    t_rf = median_time(lambda: [mujoco.mj_step(with_rf.model, d) for _ in range(PERIODS * 2)])
+    t_rf = median_time(lambda: mujoco.mj_step(with_rf.model, d, PERIODS * 2), REPEATS)
 
     body = [
         "## Simulator (`python benchmarks/bench_sim.py`)",

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _markdown import machine, write_section  # noqa: E402
+from _common import machine, write_section  # noqa: E402
 
 from mousesim import batch, mazegen  # noqa: E402
 from mousesim import maze as mazes  # noqa: E402

@@ -8,16 +8,14 @@ Ratios are measured in one process on the same model, medians over repeats.
 from __future__ import annotations
 
 import os
-import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import mujoco
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _markdown import machine, write_section  # noqa: E402
+from _common import machine, median_time, write_section  # noqa: E402
 
 from controllers.wallmap import WallMap  # noqa: E402
 from mousesim import batch, mazegen, world  # noqa: E402
@@ -27,24 +25,15 @@ from mousesim.runner import Mission, MissionConfig, RunConfig  # noqa: E402
 SHARED = Path(__file__).resolve().parent.parent.parent / "shared" / "mazes"
 
 
-def median(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
 def closed_loop_ratio(maze) -> tuple[float, float, float]:
     """Closed-loop wall time per simulated second, raw mj_step's, and their ratio."""
     seconds = 20.0
     config = MissionConfig(run=RunConfig(time_limit_s=seconds))
-    closed = median(lambda: Mission(maze, config, seed=1).run(), 3)
+    closed = median_time(lambda: Mission(maze, config, seed=1).run(), 3)
     mission = Mission(maze, config, seed=1)
     model, data = mission.sim.model, mission.sim.data
     steps = round(seconds / model.opt.timestep)
-    raw = median(lambda: mujoco.mj_step(model, data, steps), 3)
+    raw = median_time(lambda: mujoco.mj_step(model, data, steps), 3)
     return closed / seconds, raw / seconds, raw / closed
 
 
@@ -53,10 +42,10 @@ def recording_overhead(maze) -> tuple[float, float]:
     from viz.recorder import Recorder
 
     config = MissionConfig(run=RunConfig(time_limit_s=60.0))
-    plain = median(lambda: Mission(maze, config, seed=1).run(), 3)
+    plain = median_time(lambda: Mission(maze, config, seed=1).run(), 3)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "run.rrd"
-        with_rrd = median(lambda: Mission(maze, config, seed=1,
+        with_rrd = median_time(lambda: Mission(maze, config, seed=1,
                                           observer=Recorder(path)).run(), 3)
     return plain, with_rrd
 
@@ -64,7 +53,7 @@ def recording_overhead(maze) -> tuple[float, float]:
 def main() -> None:
     maze16 = mazes.load(SHARED / "classic" / "AAMC15Maze.txt")
     closed_s, raw_s, ratio = closed_loop_ratio(maze16)
-    mission = median(lambda: Mission(maze16, seed=0).run(), 3)
+    mission = median_time(lambda: Mission(maze16, seed=0).run(), 3)
     recorded = recording_overhead(maze16)
 
     floods = {}
@@ -74,8 +63,8 @@ def main() -> None:
         for cell in m.cells():
             for d in range(4):
                 walls.set_wall(cell, d, m.has_wall(cell, d))
-        floods[size] = median(lambda w=walls, g=m.goals: w.flood(g, optimistic=True), 51)
-    build = {size: median(lambda s=size: world.build(mazegen.generate(1, s)), 21)
+        floods[size] = median_time(lambda w=walls, g=m.goals: w.flood(g, optimistic=True), 51)
+    build = {size: median_time(lambda s=size: world.build(mazegen.generate(1, s)), 21)
              for size in (16, 32)}
 
     with tempfile.TemporaryDirectory() as folder:
@@ -84,8 +73,9 @@ def main() -> None:
             path = Path(folder) / f"m{seed}.txt"
             mazes.save(mazegen.generate(seed, 8, 8), path)
             files.append(path)
-        throughput = {jobs: len(files) / median(lambda j=jobs: batch.run_batch(files, jobs=j), 1)
-                      for jobs in (1, os.cpu_count() or 1)}
+        throughput = {
+            jobs: len(files) / median_time(lambda j=jobs: batch.run_batch(files, jobs=j), 1)
+            for jobs in (1, os.cpu_count() or 1)}
 
     jobs_n = max(throughput)
     lines = [

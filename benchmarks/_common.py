@@ -1,9 +1,11 @@
-"""Write one section of BENCHMARKS.md, leaving the other sections as they are."""
+"""What the benchmark scripts share: timing medians and writing BENCHMARKS.md sections."""
 
 from __future__ import annotations
 
 import platform
 import re
+import statistics
+import time
 from pathlib import Path
 
 BENCHMARKS = Path(__file__).resolve().parent.parent / "BENCHMARKS.md"
@@ -27,3 +29,13 @@ def write_section(name: str, body: str) -> None:
     text = pattern.sub(lambda _: block, text) if pattern.search(text) else (
         text.rstrip() + "\n\n" + block + "\n")
     BENCHMARKS.write_text(text)
+
+
+def median_time(fn, repeats: int) -> float:
+    """Median wall time (s) of ``repeats`` calls of ``fn``."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
