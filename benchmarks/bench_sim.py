@@ -49,6 +49,8 @@ def main() -> None:
 
         t_sim = median_time(closed, REPEATS)
         sim.reset()
+        # the same motors' voltages, so that raw mj_step simulates the same driving
+        sim.data.ctrl[:] = [sim._volts_per_pwm[0] * 40, sim._volts_per_pwm[1] * 42]
         t_raw = median_time(raw, REPEATS)
         rows.append((label, t_raw / (PERIODS * k) * 1e6, t_sim / PERIODS * 1e6,
                      (t_sim - t_raw) / PERIODS * 1e6, t_sim / t_raw, k / t_sim * PERIODS))

@@ -74,9 +74,10 @@ def main() -> None:
     if args.quick:
         classic, half, gen = classic[:4], half[:2], gen[:2]
 
-    lines = ["## Strategies (`python benchmarks/bench_strategies.py`)", "",
+    flag = f" --every {args.every}" if args.every > 1 else ""
+    lines = [f"## Strategies (`python benchmarks/bench_strategies.py{flag}`)", "",
              f"Machine: {machine()}; seed 0 for every run; times are simulated seconds.", ""]
-    every = f", every {args.every}th file" if args.every > 1 else ""
+    every = f", one file in {args.every}" if args.every > 1 else ""
     full = {f"classic (solvable{every})": solvable(classic), "half-size (solvable)": solvable(half),
             "generated 16x16": gen}
     lines += ["### Default strategy (`proven`) on every maze", "",

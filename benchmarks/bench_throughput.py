@@ -32,6 +32,7 @@ def closed_loop_ratio(maze) -> tuple[float, float, float]:
     closed = median_time(lambda: Mission(maze, config, seed=1).run(), 3)
     mission = Mission(maze, config, seed=1)
     model, data = mission.sim.model, mission.sim.data
+    data.ctrl[:] = 2.0  # volts: driving, as in the closed loop (a resting mouse is cheaper)
     steps = round(seconds / model.opt.timestep)
     raw = median_time(lambda: mujoco.mj_step(model, data, steps), 3)
     return closed / seconds, raw / seconds, raw / closed

@@ -20,7 +20,7 @@ def recorded(tmp_path_factory):
 EXPECTED = {
     "/world/maze/walls": "rerun.archetypes.Boxes3D",
     "/world/mouse": "rerun.archetypes.Transform3D",
-    "/world/trail/full": "rerun.archetypes.LineStrips3D",
+    "/world/trail": "rerun.archetypes.LineStrips3D",
     "/world/tof": "rerun.archetypes.LineStrips3D",
     "/mouse/tof": "rerun.archetypes.Scalars",
     "/mouse/encoders": "rerun.archetypes.Scalars",

@@ -4,7 +4,7 @@ Entity paths mirror the world:
 
 - ``world/maze/walls``, ``world/maze/posts``, ``world/maze/floor`` (static boxes, to scale);
 - ``world/mouse`` (ground-truth pose), ``world/mouse/body`` (a box),
-  ``world/trail/recent`` (the last 2 s), ``world/trail/full`` (at the end);
+  ``world/trail`` (the whole path, at the end);
 - ``world/tof``: each ToF ray from its sensor, as long as its reading;
 - ``mouse/tof`` (mm, one series per sensor; a gap where a part reads out of range),
   ``mouse/encoders`` (counts, left and right), ``mouse/wheel_speed`` (rad/s),
@@ -17,7 +17,8 @@ Entity paths mirror the world:
 - ``mission/phase`` (text log), ``mission/report`` (the final run report).
 
 Timeline ``sim_time`` (a duration) for live data; poses and plots at
-``rate_hz``, states and walls at every change; static data once.
+``rate_hz``, buffered and sent as columns, states and walls at every change;
+static data once.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 TIMELINE = "sim_time"
+FLUSH_SAMPLES = 100
+"""Live samples buffered before they are sent as columns (2 s at 50 Hz)."""
 PID_TERMS = ["error", "p", "i", "d", "output"]
 GREY, WHITE, RED, GREEN = [90, 90, 90], [235, 235, 235], [230, 40, 40], [60, 200, 90]
 
@@ -93,6 +96,14 @@ class Recorder:
         self._flood = None
         self._path = None
         self._trail: list[list[float]] = []
+        self._samples: dict[str, list] = {key: [] for key in (
+            "t", "position", "quaternion", "rays", "ray_colors", "tof", "encoders",
+            "wheel_speed", "speed", "pid_wall", "pid_encoder")}
+        self._now = 0.0
+        self._wall_segments_all = None
+        self._wall_truth = None
+        self._oled_key = None
+        self._changes_key = None
         self._closed = False
 
     # -- the observer protocol ---------------------------------------------------
@@ -108,27 +119,30 @@ class Recorder:
         self.cell = sim.scale.cell
         self.rec.send_recording_name(f"{self.maze.name or 'maze'} {firmware.config.strategy}")
         self._log_static(sim)
-        self._time(sim.time_s)
+        self._now = sim.time_s
         self._log_changes(firmware)
-        self._log_live(sim, firmware, sim.readings())
+        self._sample(sim, firmware, sim.readings())
         self._next_sample = sim.time_s + self.period_s
 
     def step(self, sim, firmware, readings, command) -> None:
         t = sim.time_s
-        self._time(t)
+        self._now = t
         self._log_changes(firmware)
         if t + 1e-9 < self._next_sample:
             return
         self._next_sample = t + self.period_s
-        self._log_live(sim, firmware, readings)
+        self._sample(sim, firmware, readings)
+        if len(self._samples["t"]) >= FLUSH_SAMPLES:
+            self._flush_samples()
 
     def finish(self, report: dict) -> None:
         if self._closed:
             return
+        self._flush_samples()
         self._time(report.get("sim_time_s") or 0.0)
         if self._trail:
-            self.rec.log("world/trail/full", rr.LineStrips3D([self._trail], colors=[250, 200, 40],
-                                                             radii=0.0015))
+            self.rec.log("world/trail", rr.LineStrips3D([self._trail], colors=[250, 200, 40],
+                                                        radii=0.0015))
         self.rec.log("mission/report", rr.TextDocument(
             "```json\n" + json.dumps(report, indent=2) + "\n```", media_type="text/markdown"))
         outcome = "success" if report.get("success") else f"failed: {report.get('failure')}"
@@ -140,6 +154,7 @@ class Recorder:
         """Flush and close the file; safe to call more than once."""
         if self._closed:
             return
+        self._flush_samples()
         self._closed = True
         self.rec.flush()
         self.rec.disconnect()
@@ -179,6 +194,12 @@ class Recorder:
         log("world/mouse/body", rr.Boxes3D(centers=[body.pos], half_sizes=[body.size],
                                            colors=[40, 140, 60]), static=True)
         tof_names = list(self.sim.config.tof.sensors)
+        self._mouse_body = model.body("mouse").id
+        self._tof_sites = {n: model.site(f"tof_{n}").id for n in tof_names}
+        self._tof_parts = {n: sim.config.tof.part(n) for n in tof_names}
+        log("map/mouse", rr.Points2D.from_fields(radii=self.cell * 0.12, colors=[250, 200, 40]),
+            static=True)
+        log("world/tof", rr.LineStrips3D.from_fields(radii=0.0015), static=True)
         log("mouse/tof", rr.SeriesLines(names=[f"{n} (mm)" for n in tof_names]), static=True)
         log("mouse/encoders", rr.SeriesLines(names=["left", "right"]), static=True)
         log("mouse/wheel_speed", rr.SeriesLines(names=["left", "right"]), static=True)
@@ -206,21 +227,41 @@ class Recorder:
     # -- on change ---------------------------------------------------------------------
 
     def _log_changes(self, firmware) -> None:
-        log = self.rec.log
+        f = firmware
+        key = (f.state, f.sr_state, f.phase, f.heading, f.goal_reached, f.message,
+               len(f.walls.visited), f.leg_index, f.cell, id(f.planned_path))
+        if key == self._changes_key:  # the common case: nothing changed this period
+            return
+        self._changes_key = key
+        timed = False
+
+        def log(path, archetype):
+            nonlocal timed
+            if not timed:  # the timeline is set only when something changed
+                self._time(self._now)
+                timed = True
+            self.rec.log(path, archetype)
+
         state = (firmware.state, firmware.sr_state)
         if state != self._state:
             self._state = state
             log("firmware/state", rr.TextLog(" ".join(s for s in state if s)))
-        oled = firmware.oled_lines()
-        if oled != self._oled:
-            self._oled = oled
-            log("firmware/oled", rr.TextDocument("\n".join(oled)))
+        key = (firmware.state, firmware.sr_state, firmware.heading, firmware.goal_reached,
+               firmware.message)
+        if key != self._oled_key:  # what the OLED lines are made of
+            self._oled_key = key
+            oled = firmware.oled_lines()
+            if oled != self._oled:
+                self._oled = oled
+                log("firmware/oled", rr.TextDocument("\n".join(oled)))
         if firmware.phase != self._phase:
             self._phase = firmware.phase
             log("mission/phase", rr.TextLog(firmware.phase))
         walls = (len(firmware.walls.visited), firmware.leg_index, firmware.cell)
         if walls != self._walls:
             self._walls = walls
+            self._time(self._now)
+            timed = True
             self._log_belief(firmware)
         if firmware.planned_path != self._path:
             self._path = firmware.planned_path
@@ -229,30 +270,38 @@ class Recorder:
             log("map/planned_path", rr.LineStrips2D([points] if points else [], colors=GREEN,
                                                     radii=0.006))
 
+    def _wall_table(self):
+        """Every wall slot's segment and true state, in the order of the wall snapshot."""
+        segments, truth = [], []
+        for axis, lines in (("h", self.maze.horizontal), ("v", self.maze.vertical)):
+            for line, walls in enumerate(lines):
+                for i, wall in enumerate(walls):
+                    segments.append(self._segment(axis, line, i))
+                    truth.append(wall)
+        return np.asarray(segments), np.asarray(truth, dtype=bool)
+
     def _log_belief(self, firmware) -> None:
+        if self._wall_segments_all is None:
+            self._wall_segments_all, self._wall_truth = self._wall_table()
         horizontal, vertical = firmware.walls.snapshot()
-        truth_h, truth_v = self.maze.horizontal, self.maze.vertical
-        right, wrong = [], []
-        for believed, truth, axis in ((horizontal, truth_h, "h"), (vertical, truth_v, "v")):
-            for line, walls in enumerate(believed):
-                for i, value in enumerate(walls):
-                    if value is None:
-                        continue
-                    correct = value == truth[line][i]
-                    if value or not correct:
-                        seg = self._segment(axis, line, i)
-                        (right if correct else wrong).append(seg)
+        believed = np.fromiter(
+            (-1 if v is None else int(v) for rows in (horizontal, vertical) for r in rows
+             for v in r), dtype=np.int8)
+        known = believed >= 0
+        correct = known & ((believed == 1) == self._wall_truth)
+        right = self._wall_segments_all[correct & (believed == 1)]
+        wrong = self._wall_segments_all[known & ~correct]
         self.rec.log("map/believed_walls", rr.LineStrips2D(right, colors=WHITE, radii=0.004))
         self.rec.log("map/wrong_walls", rr.LineStrips2D(wrong, colors=RED, radii=0.008))
         flood = firmware.flood
         if flood is not None and flood is not self._flood:
             self._flood = flood
+            values = np.asarray(flood)
+            xs, ys = np.nonzero(values < (1 << 20))
             c = self.cell
-            cells = [(x, y) for x in range(len(flood)) for y in range(len(flood[0]))
-                     if flood[x][y] < (1 << 20)]
             self.rec.log("map/flood", rr.Points2D(
-                [[(x + 0.5) * c, (y + 0.5) * c] for x, y in cells],
-                labels=[str(flood[x][y]) for x, y in cells], radii=c * 0.05,
+                np.column_stack(((xs + 0.5) * c, (ys + 0.5) * c)),
+                labels=[str(v) for v in values[xs, ys]], radii=c * 0.05,
                 colors=[[80, 120, 230]], show_labels=True))
 
     def _segment(self, axis: str, line: int, i: int):
@@ -263,37 +312,58 @@ class Recorder:
 
     # -- live ----------------------------------------------------------------------------
 
-    def _log_live(self, sim, firmware, readings) -> None:
-        log = self.rec.log
+    def _sample(self, sim, firmware, readings) -> None:
+        """Buffer one sample of the live data; sent as columns every FLUSH_SAMPLES."""
         truth = sim.truth()
-        data, model = sim.data, sim.model
-        body = model.body("mouse").id
+        data = sim.data
+        body = self._mouse_body
         pos = data.xpos[body]
-        log("world/mouse", rr.Transform3D(translation=pos, quaternion=_quat_xyzw(data.xquat[body])))
-        # The trail: the last 2 s live; the whole of it once, at the end.
+        b = self._samples
+        b["t"].append(sim.time_s)
+        b["position"].append(pos.copy())
+        b["quaternion"].append(_quat_xyzw(data.xquat[body]))
         self._trail.append([float(pos[0]), float(pos[1]), 0.002])
-        recent = self._trail[-round(2.0 / self.period_s):]
-        log("world/trail/recent", rr.LineStrips3D([recent], colors=[250, 200, 40], radii=0.002))
-        log("map/mouse", rr.Points2D([[pos[0], pos[1]]], radii=self.cell * 0.12,
-                                     colors=[250, 200, 40]))
-        strips, colors, values = [], [], []
         for name, mm in readings.tof_mm.items():
-            site = model.site(f"tof_{name}").id
+            site = self._tof_sites[name]
             origin = data.site_xpos[site]
             direction = data.site_xmat[site].reshape(3, 3)[:, 2]
-            part = sim.config.tof.part(name)
+            part = self._tof_parts[name]
             out_of_range = mm >= part.out_of_range_mm
-            strips.append([origin, origin + direction * min(mm / 1000, part.max_range_m)])
-            colors.append(GREY if out_of_range else [255, 90, 90])
+            b["rays"].append([origin.copy(),
+                              origin + direction * min(mm / 1000, part.max_range_m)])
+            b["ray_colors"].append(GREY + [255] if out_of_range else [255, 90, 90, 255])
             # an out-of-range code (8190 or 255 mm) would flatten the plot: a gap instead
-            values.append(math.nan if out_of_range else mm)
-        log("world/tof", rr.LineStrips3D(strips, colors=colors, radii=0.0015))
-        log("mouse/tof", rr.Scalars(values))
-        log("mouse/encoders", rr.Scalars(readings.encoders))
-        log("mouse/wheel_speed", rr.Scalars(truth.wheel_speed))
-        log("mouse/speed", rr.Scalars(truth.speed))
-        for pid_name, pid in (("wall", firmware.wall_pid), ("encoder", firmware.enc_pid)):
-            log(f"firmware/pid/{pid_name}", rr.Scalars(list(pid.terms().values())))
+            b["tof"].append(math.nan if out_of_range else mm)
+        b["encoders"].append(readings.encoders)
+        b["wheel_speed"].append(truth.wheel_speed)
+        b["speed"].append(truth.speed)
+        b["pid_wall"].append(list(firmware.wall_pid.terms().values()))
+        b["pid_encoder"].append(list(firmware.enc_pid.terms().values()))
+
+    def _flush_samples(self) -> None:
+        b = self._samples
+        n = len(b["t"])
+        if n == 0 or self._closed:
+            return
+        times = [rr.TimeColumn(TIMELINE, duration=np.asarray(b["t"]))]
+        send = self.rec.send_columns
+        send("world/mouse", indexes=times, columns=rr.Transform3D.columns(
+            translation=np.asarray(b["position"]), quaternion=np.asarray(b["quaternion"])))
+        send("map/mouse", indexes=times, columns=rr.Points2D.columns(
+            positions=np.asarray(b["position"])[:, :2]))
+        k = len(b["tof"]) // n
+        send("world/tof", indexes=times, columns=rr.LineStrips3D.columns(
+            strips=np.asarray(b["rays"]), colors=np.asarray(b["ray_colors"], dtype=np.uint8)
+        ).partition([k] * n))
+        send("mouse/tof", indexes=times, columns=rr.Scalars.columns(
+            scalars=np.asarray(b["tof"], dtype=float).reshape(n, k)))
+        for key, entity in (("encoders", "mouse/encoders"), ("wheel_speed", "mouse/wheel_speed"),
+                            ("speed", "mouse/speed"), ("pid_wall", "firmware/pid/wall"),
+                            ("pid_encoder", "firmware/pid/encoder")):
+            values = np.asarray(b[key], dtype=float)
+            send(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
+        for values in b.values():
+            values.clear()
 
 def read_back(path: str | Path) -> dict:
     """Entity paths, their archetypes and the last sim_time of a recording (for tests)."""
