@@ -1,6 +1,6 @@
 """Screenshot of a recording in the Rerun viewer's default layout, for the README.
 
-Run: python scripts/readme_screenshot.py RUN.rrd docs/recording.png [SIM_TIME_S]
+Run: python -m viz.screenshot RUN.rrd docs/recording.png [SIM_TIME_S]
 
 Needs a viewer that can render offscreen: on a machine without a GPU, Mesa's
 software Vulkan driver (Debian: mesa-vulkan-drivers) with WGPU_BACKEND=vulkan.
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import rerun.experimental as rrx
 
-TIMELINE = "sim_time"
+from .recorder import TIMELINE
 
 
 def main() -> None:
