@@ -163,19 +163,23 @@ def _mission_maze(args) -> mazes.Maze:
     return maze.replace(name=f"generated-{width}x{height}-seed{args.seed}")
 
 
-def cmd_run(args) -> int:
+def _with_time_limit(config, limit: float | None):
+    """The mission config with ``--time-limit`` applied, when one was given."""
     import dataclasses
 
+    if limit is None:
+        return config
+    if not limit > 0:
+        raise UsageError(f"--time-limit must be positive, not {limit}")
+    return dataclasses.replace(config, run=dataclasses.replace(config.run, time_limit_s=limit))
+
+
+def cmd_run(args) -> int:
     from .report import format_summary
     from .runner import Mission, load_config
 
     maze = _mission_maze(args)
-    config = load_config(args.config)
-    if args.time_limit is not None:
-        if not args.time_limit > 0:
-            raise UsageError(f"--time-limit must be positive, not {args.time_limit}")
-        config = dataclasses.replace(
-            config, run=dataclasses.replace(config.run, time_limit_s=args.time_limit))
+    config = _with_time_limit(load_config(args.config), args.time_limit)
     observer = None
     if args.rrd or args.spawn:
         from viz.recorder import Recorder
@@ -204,8 +208,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_batch(args) -> int:
-    import dataclasses
-
     from tqdm import tqdm
 
     from . import batch
@@ -216,10 +218,7 @@ def cmd_batch(args) -> int:
         raise UsageError("no maze files (.txt, .num, .maz) in the paths given")
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be 1 or more, not {args.jobs}")
-    config = load_config(args.config)
-    if args.time_limit is not None:
-        config = dataclasses.replace(
-            config, run=dataclasses.replace(config.run, time_limit_s=args.time_limit))
+    config = _with_time_limit(load_config(args.config), args.time_limit)
     from controllers.strategies import legs
 
     if args.strategy:
