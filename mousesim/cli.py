@@ -138,6 +138,7 @@ def cmd_drive(args) -> int:
             raise UsageError(f"--pwm values are -255..255, not {value}")
     if not args.seconds > 0:
         raise UsageError(f"--seconds must be positive, not {args.seconds}")
+    check_writable(args.json)
     result = drive(maze, pwm, args.seconds, config, seed=args.seed)
     pose = result["pose"][-1] if result["pose"] else [float("nan")] * 3
     print(f"{args.seconds:g} s at PWM {pwm[0]}/{pwm[1]}: pose x={pose[0]:.3f} m "
@@ -163,6 +164,21 @@ def _mission_maze(args) -> mazes.Maze:
     return maze.replace(name=f"generated-{width}x{height}-seed{args.seed}")
 
 
+def check_writable(*paths) -> None:
+    """Fail before a long run, not after it, when an output cannot be written."""
+    import os
+    from pathlib import Path
+
+    for path in paths:
+        if path is None:
+            continue
+        folder = Path(path).resolve().parent
+        if not folder.is_dir():
+            raise InputError(path, None, f"cannot write here: no folder {folder}")
+        if not os.access(folder, os.W_OK):
+            raise InputError(path, None, f"cannot write here: {folder} is not writable")
+
+
 def _with_time_limit(config, limit: float | None):
     """The mission config with ``--time-limit`` applied, when one was given."""
     import dataclasses
@@ -180,6 +196,7 @@ def cmd_run(args) -> int:
 
     maze = _mission_maze(args)
     config = _with_time_limit(load_config(args.config), args.time_limit)
+    check_writable(args.json, args.rrd)
     observer = None
     if args.rrd or args.spawn:
         from viz.recorder import Recorder
@@ -219,6 +236,7 @@ def cmd_batch(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be 1 or more, not {args.jobs}")
     config = _with_time_limit(load_config(args.config), args.time_limit)
+    check_writable(args.json, args.csv)
     from controllers.strategies import legs
 
     if args.strategy:
@@ -227,27 +245,32 @@ def cmd_batch(args) -> int:
         except ValueError as error:
             raise UsageError(str(error)) from None
     bar = tqdm(total=len(files), unit="maze", disable=None)
-    failures = 0
+    done: list[dict] = []
 
     def progress(report):
-        nonlocal failures
-        failures += not report["success"]
-        bar.set_postfix_str(f"{failures} failed", refresh=False)
+        done.append(report)
+        bar.set_postfix_str(f"{sum(not r['success'] for r in done)} failed", refresh=False)
         bar.update(1)
 
+    interrupted = False
     try:
-        reports = batch.run_batch(files, config, seed=args.seed, strategy=args.strategy,
-                                  jobs=args.jobs, progress=progress)
+        batch.run_batch(files, config, seed=args.seed, strategy=args.strategy,
+                        jobs=args.jobs, progress=progress)
+    except KeyboardInterrupt:
+        interrupted = True  # keep the runs that finished
     finally:
         bar.close()
-    summary = batch.summary(reports)
+    summary = batch.summary(done)
     if args.json:
-        mazes.write_atomic(args.json, (json.dumps({"summary": summary, "runs": reports},
+        mazes.write_atomic(args.json, (json.dumps({"summary": summary, "runs": done},
                                                   indent=1) + "\n").encode())
     if args.csv:
-        mazes.write_atomic(args.csv, batch.to_csv(reports).encode())
+        mazes.write_atomic(args.csv, batch.to_csv(done).encode())
     print(batch.format_summary(summary))
-    return 0 if failures == 0 else 1
+    if interrupted:
+        print(f"interrupted: {len(done)} of {len(files)} mazes run", file=sys.stderr)
+        return 130
+    return 0 if all(r["success"] for r in done) else 1
 
 
 def cmd_tune(args) -> int:
@@ -262,6 +285,7 @@ def cmd_tune(args) -> int:
     if args.trials < 1 or args.jobs < 1:
         raise UsageError("--trials and --jobs must be 1 or more")
     base = load_config(args.config)
+    check_writable(args.out)
     for f in files:
         mazes.load(f)  # a bad maze file is reported now, not in a worker
     study = tune.tune(files, args.trials, jobs=args.jobs, storage=args.storage,

@@ -482,7 +482,11 @@ def save(maze: Maze, path: str | os.PathLike) -> None:
 def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.",
+                                   suffix=".tmp")
+    except OSError as error:
+        raise InputError(path, None, f"cannot write here: {error.strerror}") from None
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)

@@ -137,3 +137,13 @@ def test_usage_errors_are_one_line():
     assert len(result.stderr.strip().splitlines()) == 1
     result = run("maze", "generate", "--seed", 1, "--size", "2x2")
     assert result.returncode == 2 and "Traceback" not in result.stderr
+
+
+def test_unwritable_output_is_one_line(tmp_path, shared_mazes):
+    maze = shared_mazes / "classic" / "AAMC15Maze.txt"
+    for args in (("maze", "convert", maze, tmp_path / "no" / "m.num"),
+                 ("world", "export", "--maze", maze, "-o", tmp_path / "no" / "w.xml"),
+                 ("run", "--maze", maze, "--json", tmp_path / "no" / "r.json")):
+        result = run(*args)
+        assert result.returncode == 2 and "cannot write here" in result.stderr, args
+        assert "Traceback" not in result.stderr
