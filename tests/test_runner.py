@@ -125,17 +125,19 @@ def test_run_command_bad_input(tmp_path):
 
 def test_interrupted_run_keeps_its_report_and_recording(tmp_path):
     out, rrd = tmp_path / "report.json", tmp_path / "run.rrd"
-    proc = subprocess.Popen([sys.executable, "-m", "mousesim", "run", "--seed", "3",
+    proc = subprocess.Popen([sys.executable, "-m", "mousesim", "run", "--seed", "3", "--size", "32",
                              "--json", str(out), "--rrd", str(rrd)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
-    while time.time() < deadline and not (rrd.exists() and rrd.stat().st_size > 200_000):
+    while time.time() < deadline and not rrd.exists():
         time.sleep(0.2)
+    time.sleep(3.0)  # well into the exploration of a 32x32 maze
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     report = json.loads(out.read_text())
     assert report["failure"].startswith("interrupted during the")
+    assert report["sim_time_s"] > 5.0
     from viz.recorder import read_back
 
     recording = read_back(rrd)

@@ -96,9 +96,7 @@ class Recorder:
         self._flood = None
         self._path = None
         self._trail: list[list[float]] = []
-        self._samples: dict[str, list] = {key: [] for key in (
-            "t", "position", "quaternion", "rays", "ray_colors", "tof", "encoders",
-            "wheel_speed", "speed", "pid_wall", "pid_encoder")}
+        self._samples: list[tuple] = []
         self._now = 0.0
         self._wall_segments_all = None
         self._wall_truth = None
@@ -132,7 +130,7 @@ class Recorder:
             return
         self._next_sample = t + self.period_s
         self._sample(sim, firmware, readings)
-        if len(self._samples["t"]) >= FLUSH_SAMPLES:
+        if len(self._samples) >= FLUSH_SAMPLES:
             self._flush_samples()
 
     def finish(self, report: dict) -> None:
@@ -313,57 +311,53 @@ class Recorder:
     # -- live ----------------------------------------------------------------------------
 
     def _sample(self, sim, firmware, readings) -> None:
-        """Buffer one sample of the live data; sent as columns every FLUSH_SAMPLES."""
+        """Buffer one sample of the live data; sent as columns every FLUSH_SAMPLES.
+
+        The sample is built first and appended in one step, so that a Ctrl-C
+        arriving half-way leaves no half-sample behind for the final flush."""
         truth = sim.truth()
         data = sim.data
-        body = self._mouse_body
-        pos = data.xpos[body]
-        b = self._samples
-        b["t"].append(sim.time_s)
-        b["position"].append(pos.copy())
-        b["quaternion"].append(_quat_xyzw(data.xquat[body]))
-        self._trail.append([float(pos[0]), float(pos[1]), 0.002])
+        pos = data.xpos[self._mouse_body].copy()
+        rays, colors, tof = [], [], []
         for name, mm in readings.tof_mm.items():
             site = self._tof_sites[name]
-            origin = data.site_xpos[site]
+            origin = data.site_xpos[site].copy()
             direction = data.site_xmat[site].reshape(3, 3)[:, 2]
             part = self._tof_parts[name]
             out_of_range = mm >= part.out_of_range_mm
-            b["rays"].append([origin.copy(),
-                              origin + direction * min(mm / 1000, part.max_range_m)])
-            b["ray_colors"].append(GREY + [255] if out_of_range else [255, 90, 90, 255])
+            rays.append([origin, origin + direction * min(mm / 1000, part.max_range_m)])
+            colors.append(GREY + [255] if out_of_range else [255, 90, 90, 255])
             # an out-of-range code (8190 or 255 mm) would flatten the plot: a gap instead
-            b["tof"].append(math.nan if out_of_range else mm)
-        b["encoders"].append(readings.encoders)
-        b["wheel_speed"].append(truth.wheel_speed)
-        b["speed"].append(truth.speed)
-        b["pid_wall"].append(list(firmware.wall_pid.terms().values()))
-        b["pid_encoder"].append(list(firmware.enc_pid.terms().values()))
+            tof.append(math.nan if out_of_range else mm)
+        sample = (sim.time_s, pos, _quat_xyzw(data.xquat[self._mouse_body]), rays, colors, tof,
+                  readings.encoders, truth.wheel_speed, truth.speed,
+                  list(firmware.wall_pid.terms().values()),
+                  list(firmware.enc_pid.terms().values()))
+        self._samples.append(sample)
+        self._trail.append([float(pos[0]), float(pos[1]), 0.002])
 
     def _flush_samples(self) -> None:
-        b = self._samples
-        n = len(b["t"])
-        if n == 0 or self._closed:
+        samples, self._samples = self._samples, []
+        if not samples or self._closed:
             return
-        times = [rr.TimeColumn(TIMELINE, duration=np.asarray(b["t"]))]
+        (t, position, quaternion, rays, colors, tof, encoders, wheel_speed, speed, pid_wall,
+         pid_encoder) = zip(*samples)
+        n, k = len(samples), len(tof[0])
+        times = [rr.TimeColumn(TIMELINE, duration=np.asarray(t))]
         send = self.rec.send_columns
+        position = np.asarray(position)
         send("world/mouse", indexes=times, columns=rr.Transform3D.columns(
-            translation=np.asarray(b["position"]), quaternion=np.asarray(b["quaternion"])))
-        send("map/mouse", indexes=times, columns=rr.Points2D.columns(
-            positions=np.asarray(b["position"])[:, :2]))
-        k = len(b["tof"]) // n
+            translation=position, quaternion=np.asarray(quaternion)))
+        send("map/mouse", indexes=times, columns=rr.Points2D.columns(positions=position[:, :2]))
         send("world/tof", indexes=times, columns=rr.LineStrips3D.columns(
-            strips=np.asarray(b["rays"]), colors=np.asarray(b["ray_colors"], dtype=np.uint8)
-        ).partition([k] * n))
-        send("mouse/tof", indexes=times, columns=rr.Scalars.columns(
-            scalars=np.asarray(b["tof"], dtype=float).reshape(n, k)))
-        for key, entity in (("encoders", "mouse/encoders"), ("wheel_speed", "mouse/wheel_speed"),
-                            ("speed", "mouse/speed"), ("pid_wall", "firmware/pid/wall"),
-                            ("pid_encoder", "firmware/pid/encoder")):
-            values = np.asarray(b[key], dtype=float)
-            send(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
-        for values in b.values():
-            values.clear()
+            strips=np.asarray(rays).reshape(n * k, 2, 3),
+            colors=np.asarray(colors, dtype=np.uint8).reshape(n * k, 4)).partition([k] * n))
+        for values, entity in ((tof, "mouse/tof"), (encoders, "mouse/encoders"),
+                               (wheel_speed, "mouse/wheel_speed"), (speed, "mouse/speed"),
+                               (pid_wall, "firmware/pid/wall"),
+                               (pid_encoder, "firmware/pid/encoder")):
+            send(entity, indexes=times,
+                 columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
 def read_back(path: str | Path) -> dict:
     """Entity paths, their archetypes and the last sim_time of a recording (for tests)."""
