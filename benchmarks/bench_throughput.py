@@ -29,12 +29,12 @@ def closed_loop_ratio(maze) -> tuple[float, float, float]:
     """Closed-loop wall time per simulated second, raw mj_step's, and their ratio."""
     seconds = 20.0
     config = MissionConfig(run=RunConfig(time_limit_s=seconds))
-    closed = median_time(lambda: Mission(maze, config, seed=1).run(), 3)
+    closed = median_time(lambda: Mission(maze, config, seed=1).run(), 5)
     mission = Mission(maze, config, seed=1)
     model, data = mission.sim.model, mission.sim.data
     data.ctrl[:] = 2.0  # volts: driving, as in the closed loop (a resting mouse is cheaper)
     steps = round(seconds / model.opt.timestep)
-    raw = median_time(lambda: mujoco.mj_step(model, data, steps), 3)
+    raw = median_time(lambda: mujoco.mj_step(model, data, steps), 5)
     return closed / seconds, raw / seconds, raw / closed
 
 
@@ -43,11 +43,11 @@ def recording_overhead(maze) -> tuple[float, float]:
     from viz.recorder import Recorder
 
     config = MissionConfig(run=RunConfig(time_limit_s=60.0))
-    plain = median_time(lambda: Mission(maze, config, seed=1).run(), 3)
+    plain = median_time(lambda: Mission(maze, config, seed=1).run(), 5)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "run.rrd"
         with_rrd = median_time(lambda: Mission(maze, config, seed=1,
-                                          observer=Recorder(path)).run(), 3)
+                                          observer=Recorder(path)).run(), 5)
     return plain, with_rrd
 
 
