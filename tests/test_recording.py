@@ -1,7 +1,5 @@
 """The Rerun recording, read back with rerun's own reader."""
 
-import json
-
 import pytest
 
 from mousesim import mazegen
@@ -80,4 +78,3 @@ def test_rate_knob_and_bad_rate(tmp_path):
         Mission(maze, seed=1, observer=Recorder(path, rate_hz=rate)).run()
         sizes.append(path.stat().st_size)
     assert sizes[1] > 2 * sizes[0]
-    assert json.dumps  # the report is JSON-serializable (checked in test_runner)
