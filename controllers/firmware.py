@@ -271,7 +271,12 @@ class MouseFirmware:
         if travelled < s.next_cell_m:
             return
         s.next_cell_m += self.geometry.cell_m
-        self.cell = step(self.cell, self.heading)
+        ahead = step(self.cell, self.heading)
+        if not self.walls.contains(ahead):
+            # the counts say it drove through the outer wall: it is lost
+            self._fail("LOST")
+            return
+        self.cell = ahead
         self.cell_moves += 1
         if self.state == SPEEDRUN:  # no wall logging: the path is planned
             return

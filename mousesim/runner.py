@@ -152,7 +152,12 @@ class Mission:
         next_progress = 0.0
         try:
             while True:
-                command = firmware.loop(readings)
+                try:
+                    command = firmware.loop(readings)
+                except Exception as error:  # a firmware bug: a failed run, not a traceback
+                    self.failure = f"firmware error: {type(error).__name__}: {error}"
+                    self.phase = "failed"
+                    break
                 readings = sim.step(command)
                 x, y = sim.position()
                 self._distance += math.hypot(x - position[0], y - position[1])

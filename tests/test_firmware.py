@@ -161,3 +161,27 @@ def test_start_in_the_goal():
     firmware.loop(Readings(t_ms=0, tof_mm={"front": 20, "left": 56, "right": 56}, encoders=(0, 0)))
     # starting in the goal: arrived at once, and the celebration spin begins
     assert firmware.goal_reached and firmware.phase == CELEBRATE and firmware.state == ROTATE
+
+
+def test_counts_through_the_outer_wall_mean_lost_not_a_crash():
+    maze = mazegen.generate(3, 5, 5)
+    firmware = firmware_for(maze)
+    firmware.loop(Readings(t_ms=0, tof_mm={"front": 300, "left": 56, "right": 56},
+                           encoders=(0, 0)))
+    firmware.cell, firmware.heading = (0, 4), 0  # believes it is in the top row, facing north
+    command = firmware.loop(Readings(t_ms=2000, tof_mm={"front": 300, "left": 56, "right": 56},
+                                     encoders=(400, 400)))  # 168 mm on
+    assert firmware.phase == FAILED and "LOST" in firmware.oled_lines()
+    assert (command.pwm_left, command.pwm_right) == (0, 0)
+
+
+def test_a_firmware_exception_is_a_failed_run_not_a_traceback(monkeypatch):
+    from mousesim.runner import Mission
+
+    def broken(self, readings):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(MouseFirmware, "loop", broken)
+    report = Mission(mazegen.generate(3, 5, 5), seed=0).run()
+    assert not report["success"]
+    assert report["failure"] == "firmware error: ZeroDivisionError: division by zero"
