@@ -86,8 +86,9 @@ def _worker(args) -> None:
     study = optuna.load_study(study_name=study_name, storage=storage_for(storage_url, default_path))
     maze_list = [mazes.load(f) for f in files]
     stop = optuna.study.MaxTrialsCallback(trials, states=(optuna.trial.TrialState.COMPLETE,))
+    # a trial that raises is recorded as failed, and the study goes on
     study.optimize(lambda t: evaluate(suggest(t), maze_list, base, seed), callbacks=[stop],
-                   n_trials=trials)
+                   n_trials=trials, catch=(Exception,))
 
 
 def completed(study: optuna.Study) -> int:
