@@ -51,21 +51,16 @@ def wall_distance_ahead(sim, name):
     origin = sim.data.site_xpos[site].copy()
     direction = sim.data.site_xmat[site].reshape(3, 3)[:, 2]
     best = math.inf
-    for y, row in enumerate(maze.horizontal):
-        for x, wall in enumerate(row):
-            if wall and abs(direction[1]) > 1e-9:
-                face = y * c - math.copysign(t / 2, direction[1])
-                s = (face - origin[1]) / direction[1]
-                hit = origin[0] + s * direction[0]
-                if s > 0 and x * c - t / 2 <= hit <= (x + 1) * c + t / 2:
-                    best = min(best, s)
-    for x, col in enumerate(maze.vertical):
-        for y, wall in enumerate(col):
-            if wall and abs(direction[0]) > 1e-9:
-                face = x * c - math.copysign(t / 2, direction[0])
-                s = (face - origin[0]) / direction[0]
-                hit = origin[1] + s * direction[1]
-                if s > 0 and y * c - t / 2 <= hit <= (y + 1) * c + t / 2:
+    # horizontal wall lines cross the ray at y = line * c, vertical ones at x = line * c
+    for lines, across, along in ((maze.horizontal, 1, 0), (maze.vertical, 0, 1)):
+        if abs(direction[across]) < 1e-9:
+            continue
+        for line, walls in enumerate(lines):
+            face = line * c - math.copysign(t / 2, direction[across])
+            s = (face - origin[across]) / direction[across]
+            hit = origin[along] + s * direction[along]
+            for i, wall in enumerate(walls):
+                if wall and s > 0 and i * c - t / 2 <= hit <= (i + 1) * c + t / 2:
                     best = min(best, s)
     return best
 
