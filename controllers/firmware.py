@@ -50,6 +50,8 @@ class Geometry:
     cell_m: float = 0.180
     wall_thickness_m: float = 0.012
     wheel_radius_m: float = 0.016
+    """Rolling radius as calibrated on a measured straight (a loaded tyre rolls a
+    little smaller than it measures)."""
     track_m: float = 0.074
     counts_per_wheel_rev: float = 240.0
     front_sensor_x_m: float = 0.060
@@ -105,6 +107,9 @@ class FirmwareConfig:
     enc_limit_pwm: float = 25.0
     turn_balance_kp: float = 1.0
     """PWM per count of difference between the wheels in a turn."""
+    max_steer_deg: float = 8.0
+    """Largest heading error the wall-centering PID may steer into: beyond it a large
+    offset after a turn would swing the mouse into the opposite wall."""
     sense_offset_cells: float = 0.14
     """How far past a cell boundary (in cells) the walls of the new cell are read."""
     front_reliable_mm: int = 40
@@ -122,7 +127,7 @@ class FirmwareConfig:
         if self.min_pwm >= min(self.base_pwm, self.turn_pwm):
             raise ValueError("min_pwm must be below base_pwm and turn_pwm")
         for name in ("accel_pwm_per_s", "speedrun_accel_pwm_per_s", "decel_mps2",
-                     "turn_decel_rad_s2", "pwm_per_wheel_rad_s"):
+                     "turn_decel_rad_s2", "pwm_per_wheel_rad_s", "max_steer_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive")
         if not 0 <= self.sense_offset_cells < 0.5:
@@ -465,7 +470,8 @@ class MouseFirmware:
     # -- motion primitives -------------------------------------------------------------
 
     def _travelled(self, ref: tuple[int, int]) -> float:
-        return ((self.encoders[0] - ref[0]) + (self.encoders[1] - ref[1])) / 2 * self.m_per_count
+        counts = ((self.encoders[0] - ref[0]) + (self.encoders[1] - ref[1])) / 2
+        return counts * self.m_per_count
 
     def _begin_straight(self, max_pwm: int, accel: float, stop_m: float | None,
                         keep_state: bool = False) -> None:
@@ -477,12 +483,16 @@ class MouseFirmware:
         self._straight = _Straight(ref=self.encoders, t0=self.t, max_pwm=max_pwm, accel=accel,
                                    stop_m=stop_m, next_cell_m=first_boundary)
         self._spin = None
-        # the encoder PID holds the cardinal heading: its count-difference target
-        self._enc_target = (self._cardinal(self.heading) - self.theta) * 2 * self.counts_per_rad
+        self._enc_target = self._heading_target(0)
         self.enc_pid.reset()
         self.wall_pid.reset()
         self._side_mode = ""
         self._wall_steer = 0.0
+
+    def _heading_target(self, diff: float) -> float:
+        """The encoder PID's count-difference target that faces the cardinal heading,
+        given the difference ``diff`` counted so far on this straight."""
+        return diff + (self._cardinal(self.heading) - self.theta) * 2 * self.counts_per_rad
 
     def _cardinal(self, heading: int) -> float:
         """The encoder heading (rad) that faces ``heading`` (0 north .. 3 west)."""
@@ -618,12 +628,18 @@ class MouseFirmware:
             mode, offset_mm = "right", right - nominal
         else:
             mode, offset_mm = "", 0.0
+        diff = (self.encoders[1] - s.ref[1]) - (self.encoders[0] - s.ref[0])
         if mode != self._side_mode:
             self.wall_pid.reset()
             self._side_mode = mode
             self._wall_steer = 0.0
             self._last_side = None
-        diff = (self.encoders[1] - s.ref[1]) - (self.encoders[0] - s.ref[0])
+            if not mode:
+                # Walls gone: back to the cardinal heading. Holding the count difference
+                # of the moment would keep whatever angle the wall PID was steering at,
+                # and the mouse would drift sideways for the rest of the straight.
+                self._enc_target = self._heading_target(diff)
+                self.enc_pid.reset()
         if mode:
             if (left, right) != self._last_side:  # a fresh ranging: the ToF updates slowly
                 since = self.t - self._last_side_t if self._last_side is not None else dt
@@ -635,11 +651,13 @@ class MouseFirmware:
                     # corridor, so the encoder heading drifts back to it slowly
                     cardinal = self._cardinal(self.heading)
                     self.theta += self.config.heading_trust * (cardinal - self.theta)
-            # the encoder PID follows while the walls steer, so the two never fight
-            self._enc_target = diff
-            self.enc_pid.reset()
             reference = self.config.wall_pid_speed_mps * self.geometry.cell_m / 0.180
-            return self._wall_steer * min(1.0, reference / max(speed_mps, 1e-6))
+            steer = self._wall_steer * min(1.0, reference / max(speed_mps, 1e-6))
+            # steer > 0 turns left (anticlockwise): not beyond the steering limit
+            error = self.theta - self._cardinal(self.heading)
+            if abs(error) > math.radians(self.config.max_steer_deg) and steer * error > 0:
+                return 0.0
+            return steer
         return self.enc_pid.update(self._enc_target, diff, dt)
 
     def _drive_spin(self, dt: float) -> tuple[int, int]:

@@ -68,11 +68,18 @@ class Observer(Protocol):
     def finish(self, report: dict) -> None: ...
 
 
+# Rolling radius / tyre radius of each mouse, as a builder calibrates it: drive a
+# measured straight (or spin ten turns) and compare with the encoders. The loaded
+# tyre creeps by a fixed ~0.09 mm of radius, so the small wheel loses twice the share.
+# tests/test_calibration.py measures both figures again on the model.
+ROLLING_RADIUS_FACTOR = {"classic": 0.9946, "halfsize": 0.9892}
+
+
 def geometry_for(sim: Simulator, maze: Maze) -> Geometry:
     """What the builder would hard-code in the firmware: the contest's maze and the mouse.
 
-    Read off the model (the mouse's dimensions) and the maze's rules (size, start,
-    goal), never off the simulation state."""
+    Read off the model (the mouse's dimensions, the wheels as calibrated) and the
+    maze's rules (size, start, goal), never off the simulation state."""
     m = sim.model
     front = m.site("tof_front").pos  # in the mouse body's frame
     side = m.site("tof_left").pos
@@ -80,7 +87,8 @@ def geometry_for(sim: Simulator, maze: Maze) -> Geometry:
     return Geometry(
         maze_width=maze.width, maze_height=maze.height, start=maze.start,
         start_heading=heading, goals=maze.goals, cell_m=sim.scale.cell,
-        wall_thickness_m=sim.scale.wall_thickness, wheel_radius_m=sim.wheel_radius,
+        wall_thickness_m=sim.scale.wall_thickness,
+        wheel_radius_m=sim.wheel_radius * ROLLING_RADIUS_FACTOR.get(sim.scale.name, 1.0),
         track_m=sim.track, counts_per_wheel_rev=sim.counts_per_wheel_rev,
         front_sensor_x_m=float(front[0]), side_sensor_x_m=float(side[0]),
         side_sensor_y_m=float(side[1]),
