@@ -5,7 +5,7 @@ Run: python benchmarks/bench_strategies.py [--quick]
 
 - The default strategy, ``proven``, on every maze in ../shared/mazes/classic
   and ../shared/mazes/halfsize and on 50 generated 16x16 mazes.
-- All three strategies on a fixed subset (every 6th of those classic mazes,
+- All three strategies on a fixed subset (every 12th classic file,
   every 6th half-size maze, 5 generated): the comparison table.
 - ``--every N`` takes every Nth classic file only, for a shorter run.
 """
@@ -83,7 +83,8 @@ def main() -> None:
     lines += ["### Default strategy (`proven`) on every maze", "",
               "| mazes | runs | success | no touch | exact wall map | shortest speedrun "
               "| median explore steps | median explore time (s) | median speedrun (s) "
-              "| median wall time (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
+              "| median wall time (s) | proofs given up |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     all_rows = []
     for label, files in full.items():
         s = run(label.split()[0].replace("-", ""), files, "proven")
@@ -92,7 +93,7 @@ def main() -> None:
                      f"{pct(s['no_touch_rate'])} | {pct(s['wall_map_exact_rate'])} | "
                      f"{pct(s['speedrun_shortest_rate'])} | {s['median_explore_steps']} | "
                      f"{s['median_explore_time_s']} | {s['median_speedrun_time_s']} | "
-                     f"{s['median_wall_time_s']} |")
+                     f"{s['median_wall_time_s']} | {s['proofs_given_up']} |")
     unsolvable = [f for f in classic if mazes.load(f).shortest_path_length() is None]
     if unsolvable:
         reports = batch.run_batch(unsolvable)
@@ -100,9 +101,12 @@ def main() -> None:
             f"{Path(r['file']).name}: {r['failure']} at {r.get('sim_time_s')} s"
             for r in reports)]
 
-    subset = solvable(classic[::6]) + solvable(half[::6]) + gen[:5]
-    lines += ["", f"### Strategies compared ({len(subset)} mazes: every 6th of the classic "
-              "mazes above, every 6th half-size, 5 generated)", "",
+    every_12th = sorted((SHARED / "classic").glob("*.txt"))[::12]
+    subset = solvable(every_12th) + solvable(half[::6]) + gen[:5]
+    if args.quick:
+        subset = subset[:3]
+    lines += ["", f"### Strategies compared ({len(subset)} mazes: every 12th classic file, "
+              "every 6th half-size, 5 generated)", "",
               "| strategy | success | median explore steps | median explore time (s) "
               "| median speedrun (s) | shortest speedrun | touches |",
               "|---|---|---|---|---|---|---|"]

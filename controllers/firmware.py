@@ -49,6 +49,9 @@ class Geometry:
     goals: tuple[tuple[int, int], ...] = ((7, 7), (7, 8), (8, 7), (8, 8))
     cell_m: float = 0.180
     wall_thickness_m: float = 0.012
+    contest_time_s: float = 600.0
+    """The contest's time for the whole mission: a proof gives way to the return and
+    the speedrun when they would no longer fit."""
     wheel_radius_m: float = 0.016
     """Rolling radius as calibrated on a measured straight (a loaded tyre rolls a
     little smaller than it measures)."""
@@ -185,6 +188,8 @@ class MouseFirmware:
         self.planned_path: tuple[Cell, ...] = ()
         self.flood: list[list[int]] | None = None
         self.cell_moves = 0
+        self.proof_given_up = False
+        """The proof leg ended for want of time, not because the path was proven."""
         self.sense_offset_m = config.sense_offset_cells * g.cell_m
         self.m_per_count = 2 * math.pi * g.wheel_radius_m / g.counts_per_wheel_rev
         self.counts_per_rad = (g.track_m / 2) / self.m_per_count
@@ -331,6 +336,9 @@ class MouseFirmware:
                 return "arrived"
             self.phase = RETURN if leg.target == "start" else EXPLORE
             targets = self._targets(leg)
+            if leg.target == "proof" and targets and self._out_of_time():
+                self.proof_given_up = True
+                targets = set()
             if leg.target == "proof" and not targets:
                 self.leg_index += 1
                 continue
@@ -340,6 +348,21 @@ class MouseFirmware:
             if self.flood[self.cell[0]][self.cell[1]] >= UNREACHABLE:
                 return None
             return self.walls.best_direction(self.cell, self.heading, self.flood, leg.optimistic)
+
+    def _out_of_time(self) -> bool:
+        """Would the way home and a speedrun still fit in the contest's time after
+        exploring one more cell? Estimated at the mission's own pace so far (time per
+        cell move, turns and celebration included), with a margin."""
+        if self.cell_moves < 10:
+            return False
+        start = tuple(self.geometry.start)
+        home = self.walls.flood([start], False)[self.cell[0]][self.cell[1]]
+        run = self.walls.flood(self.goals, False)[start[0]][start[1]]
+        if home >= UNREACHABLE or run >= UNREACHABLE:
+            return False  # no known way yet: exploring is the only way on
+        per_cell = self.t / self.cell_moves
+        needed = (home + run + 1) * per_cell * 1.25 + 10.0
+        return self.t + needed > self.geometry.contest_time_s
 
     def _decide_on_entry(self, travelled: float) -> None:
         """In a new cell while driving: carry straight on, or stop at its centre."""

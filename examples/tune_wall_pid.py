@@ -7,7 +7,6 @@ each trial with mousesim.tune.mission_score, and prints the best values as a
 [firmware] table that `python -m mousesim run --config` accepts.
 """
 
-import dataclasses
 import sys
 
 import optuna
@@ -20,13 +19,10 @@ MAZES = [mazegen.generate(seed, 8, 8) for seed in range(3)]
 
 
 def objective(trial: optuna.Trial) -> float:
-    base = MissionConfig()
-    firmware = dataclasses.replace(
-        base.firmware,
+    config = MissionConfig().with_firmware(
         wall_kp=trial.suggest_float("wall_kp", 300.0, 2000.0),
         wall_kd=trial.suggest_float("wall_kd", 5.0, 120.0),
     )
-    config = dataclasses.replace(base, firmware=firmware)
     return sum(mission_score(Mission(m, config, seed=0).run()) for m in MAZES) / len(MAZES)
 
 

@@ -92,6 +92,7 @@ def summary(reports: list[dict]) -> dict:
                                 if n else None),
         "speedrun_shortest_rate": round(len(optimal) / len(succeeded), 4) if succeeded else None,
         "touches_total": sum(r["touches"] for r in runs),
+        "proofs_given_up": sum(bool(r.get("proof_given_up")) for r in runs),
         "median_explore_steps": _median([r["explore"]["steps"] for r in succeeded]),
         "median_explore_time_s": _median([r["explore"]["sim_time_s"] for r in succeeded]),
         "median_speedrun_time_s": _median([r["speedrun"]["sim_time_s"] for r in succeeded]),
@@ -103,7 +104,7 @@ CSV_FIELDS = ("file", "maze", "size", "strategy", "seed", "success", "failure", 
               "explore_sim_time_s", "explore_steps", "explore_cells_visited",
               "explore_distance_m", "speedrun_sim_time_s", "speedrun_cells",
               "speedrun_reached_goal", "speedrun_max_speed_mps", "shortest_path_cells",
-              "wall_map_errors", "sim_time_s", "wall_time_s", "real_time_factor",
+              "proof_given_up", "wall_map_errors", "sim_time_s", "wall_time_s", "real_time_factor",
               "physics_steps")
 
 

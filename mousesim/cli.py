@@ -277,7 +277,7 @@ def cmd_tune(args) -> int:
     from pathlib import Path
 
     from . import batch, tune
-    from .runner import load_config
+    from .runner import HALF_SIZE_FIELDS, load_config
 
     files = batch.maze_files(args.mazes)
     if not files:
@@ -293,9 +293,10 @@ def cmd_tune(args) -> int:
     best = study.best_trial
     lines = [f"# mousesim tune: study {args.study!r}, best of {tune.completed(study)} trials,"
              f" score {best.value:.2f} on {len(files)} mazes", "[firmware]"]
-    for name in tune.SEARCH_SPACE:
-        value = best.params[name]
-        lines.append(f"{name} = {value!r}")
+    lines += [f"{name} = {best.params[name]!r}" for name in tune.SEARCH_SPACE]
+    # the tuned speeds were tried on both mice: the half-size mouse's table gets them too
+    lines += ["[halfsize]"] + [f"{name} = {best.params[name]!r}" for name in tune.SEARCH_SPACE
+                               if name in HALF_SIZE_FIELDS]
     mazes.write_atomic(args.out, ("\n".join(lines) + "\n").encode())
     print(f"best score {best.value:.2f} (trial {best.number}); parameters in {args.out}")
     return 0

@@ -39,15 +39,49 @@ class RunConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class HalfSizeFirmware:
+    """The half-size mouse's own speeds, in place of these [firmware] fields.
+
+    Its wheels are half the size on gearmotors of the same speed, so a PWM that
+    drives the classic mouse through a 180 mm cell drives it through a 90 mm cell
+    in the same time: at the classic PWMs, proving a 32x32 path takes longer than
+    the contest's 10 minutes. [firmware] sets every other parameter for both mice.
+    """
+
+    base_pwm: int = 100
+    speedrun_pwm: int = 120
+    turn_pwm: int = 80
+    turn_decel_rad_s2: float = 70.0
+    accel_pwm_per_s: float = 900.0
+
+
+@dataclass(frozen=True, kw_only=True)
 class MissionConfig:
-    """Everything a ``--config`` TOML file can set: tables [run], [sim], [firmware]."""
+    """Everything a ``--config`` TOML file can set: tables [run], [sim], [firmware],
+    [halfsize]."""
 
     run: RunConfig = field(default_factory=RunConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     firmware: FirmwareConfig = field(default_factory=FirmwareConfig)
+    halfsize: HalfSizeFirmware = field(default_factory=HalfSizeFirmware)
+
+    def firmware_for(self, scale: str) -> FirmwareConfig:
+        """The firmware parameters of the mouse for a maze of this scale."""
+        if scale != "halfsize":
+            return self.firmware
+        return dataclasses.replace(self.firmware, **dataclasses.asdict(self.halfsize))
+
+    def with_firmware(self, **params) -> MissionConfig:
+        """These firmware parameters for both mice (tuning, a strategy chosen by name)."""
+        half = {k: v for k, v in params.items() if k in HALF_SIZE_FIELDS}
+        return dataclasses.replace(
+            self, firmware=dataclasses.replace(self.firmware, **params),
+            halfsize=dataclasses.replace(self.halfsize, **half))
 
 
-TABLES = {"run": RunConfig, "sim": SimConfig, "firmware": FirmwareConfig}
+HALF_SIZE_FIELDS = frozenset(f.name for f in dataclasses.fields(HalfSizeFirmware))
+TABLES = {"run": RunConfig, "sim": SimConfig, "firmware": FirmwareConfig,
+          "halfsize": HalfSizeFirmware}
 
 
 def load_config(path: str | Path | None) -> MissionConfig:
@@ -75,7 +109,7 @@ class Observer(Protocol):
 ROLLING_RADIUS_FACTOR = {"classic": 0.9946, "halfsize": 0.9892}
 
 
-def geometry_for(sim: Simulator, maze: Maze) -> Geometry:
+def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> Geometry:
     """What the builder would hard-code in the firmware: the contest's maze and the mouse.
 
     Read off the model (the mouse's dimensions, the wheels as calibrated) and the
@@ -86,7 +120,8 @@ def geometry_for(sim: Simulator, maze: Maze) -> Geometry:
     heading = {math.pi / 2: 0, 0.0: 1, -math.pi / 2: 2, math.pi: 3}[sim.world.start_pose[2]]
     return Geometry(
         maze_width=maze.width, maze_height=maze.height, start=maze.start,
-        start_heading=heading, goals=maze.goals, cell_m=sim.scale.cell,
+        start_heading=heading, goals=maze.goals, contest_time_s=contest_time_s,
+        cell_m=sim.scale.cell,
         wall_thickness_m=sim.scale.wall_thickness,
         wheel_radius_m=sim.wheel_radius * ROLLING_RADIUS_FACTOR.get(sim.scale.name, 1.0),
         track_m=sim.track, counts_per_wheel_rev=sim.counts_per_wheel_rev,
@@ -116,16 +151,15 @@ class Mission:
                  strategy: str | None = None, observer: Observer | None = None):
         config = config or MissionConfig()
         if strategy is not None:
-            config = dataclasses.replace(
-                config, firmware=dataclasses.replace(config.firmware, strategy=strategy))
+            config = config.with_firmware(strategy=strategy)
         self.config = config
         self.maze = maze
         self.seed = seed
         self.observer = observer
         self.sim = Simulator(maze, config.sim, seed=seed)
-        firmware_config = dataclasses.replace(config.firmware,
-                                              geometry=geometry_for(self.sim, maze))
-        self.firmware = MouseFirmware(firmware_config)
+        geometry = geometry_for(self.sim, maze, config.run.time_limit_s)
+        self.firmware = MouseFirmware(dataclasses.replace(
+            config.firmware_for(self.sim.scale.name), geometry=geometry))
         self.phase = "explore"
         self.failure: str | None = None
         self.interrupted = False
@@ -272,6 +306,8 @@ class Mission:
                 "reached_goal": self._reached_goal,
                 "max_speed_mps": round(self._max_speed, 4),
             },
+            # proven: the contest's time ran short and the mouse went home unproven
+            "proof_given_up": firmware.proof_given_up,
             "wall_map_errors": wall_map_errors(believed, self.maze, firmware.walls.visited),
             "sim_time_s": round(t, 4),
             "wall_time_s": round(wall_time, 3),

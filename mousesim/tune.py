@@ -64,8 +64,7 @@ def suggest(trial: optuna.Trial) -> dict:
 
 def evaluate(params: dict, maze_list: list[mazes.Maze], base: MissionConfig,
              seed: int = 0) -> float:
-    firmware = dataclasses.replace(base.firmware, **params)
-    config = dataclasses.replace(base, firmware=firmware)
+    config = base.with_firmware(**params)
     scores = [mission_score(Mission(m, config, seed=seed).run()) for m in maze_list]
     return sum(scores) / len(scores)
 
