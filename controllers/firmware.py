@@ -148,6 +148,9 @@ class _Straight:
     stop_m: float | None
     next_cell_m: float
     """Distance at which the next cell boundary (plus the sense offset) is crossed."""
+    front_ranging: tuple[int, float] | None = None
+    """The last fresh front reading (mm) on this straight, and the distance travelled
+    when it was taken."""
 
 
 @dataclass
@@ -227,6 +230,11 @@ class MouseFirmware:
         self._last_front: int | None = None
         self._front_fresh = False
         self._speedrun_runs: list[tuple[int, int]] = []
+        self._lateral: tuple[float, float] | None = None
+        """The last lateral offset from the side walls (m, + left of the centre line)
+        and when it was ranged."""
+        self._ahead_m = 0.0
+        """How far past the cell centre the next straight starts (set by a turn)."""
         self._celebrate_until: float | None = None
 
     # -- the loop ----------------------------------------------------------------
@@ -276,8 +284,11 @@ class MouseFirmware:
     def _track_cells(self, readings: Readings) -> None:
         s = self._straight
         travelled = self._travelled(s.ref)
+        front = readings.tof_mm.get("front")
+        if self._front_fresh and front is not None:
+            s.front_ranging = (front, travelled)
         if self.state == DRIVE and s.stop_m is not None:
-            self._front_correction(readings, travelled)
+            self._front_correction()
         if travelled < s.next_cell_m:
             return
         s.next_cell_m += self.geometry.cell_m
@@ -501,7 +512,10 @@ class MouseFirmware:
         """Drive straight from a cell centre."""
         if not keep_state:
             self.state = DRIVE
-        first_boundary = self.geometry.cell_m / 2 + self.sense_offset_m
+        ahead, self._ahead_m = self._ahead_m, 0.0
+        first_boundary = self.geometry.cell_m / 2 + self.sense_offset_m - ahead
+        if stop_m is not None:
+            stop_m -= ahead
         self._progress_history = []
         self._straight = _Straight(ref=self.encoders, t0=self.t, max_pwm=max_pwm, accel=accel,
                                    stop_m=stop_m, next_cell_m=first_boundary)
@@ -534,6 +548,15 @@ class MouseFirmware:
             angle -= 2 * math.pi
         if not keep_state:
             self.state = ROTATE
+        # Off the centre line of this corridor is off the cell centre along the next one:
+        # the next straight starts that much ahead (left of the line, turning left) or
+        # behind (turning right).
+        self._ahead_m = 0.0
+        if turn != 2 and self._lateral is not None and self.t - self._lateral[1] < 0.15:
+            limit = 0.2 * self.geometry.cell_m
+            left_of_line = max(-limit, min(limit, self._lateral[0]))
+            self._ahead_m = left_of_line if turn == 3 else -left_of_line
+        self._lateral = None
         self._straight = None
         self._progress_history = []
         self._spin = _Spin(ref=self.encoders, t0=self.t, direction=1 if angle > 0 else -1,
@@ -546,16 +569,20 @@ class MouseFirmware:
 
         self._after_stop = [done]
 
-    def _front_correction(self, readings: Readings, travelled: float) -> None:
-        """Stopping before a known front wall: trust the front ToF while it is in range."""
-        front = readings.tof_mm.get("front")
-        ahead = self.walls.wall(self.cell, self.heading)
-        if front is None or not self._front_fresh or ahead is not True:
+    def _front_correction(self) -> None:
+        """Stopping before a known front wall: trust the front ToF while it is in range.
+
+        The stop point is set from the last ranging and where the mouse was when it
+        was taken, so that a ranging from just before the wall became known (a
+        half-size cell leaves little room after the sense point) still counts."""
+        s = self._straight
+        if s.front_ranging is None or self.walls.wall(self.cell, self.heading) is not True:
             return
+        front, travelled_then = s.front_ranging
         cell_mm = self.geometry.cell_m * 1000
         low = max(self.front_at_centre_mm + 10, self.config.front_reliable_mm)
         if low < front < self.front_at_centre_mm + cell_mm * 0.6:
-            self._straight.stop_m = travelled + (front - self.front_at_centre_mm) / 1000
+            s.stop_m = travelled_then + (front - self.front_at_centre_mm) / 1000
 
     def _motors(self, readings: Readings, dt: float) -> tuple[int, int]:
         if self.state == IDLE or (self._straight is None and self._spin is None):
@@ -669,6 +696,7 @@ class MouseFirmware:
                 self._last_side = (left, right)
                 self._last_side_t = self.t
                 self._wall_steer = self.wall_pid.update(0.0, offset_mm / 1000, max(since, dt))
+                self._lateral = (offset_mm / 1000, self.t)
                 if mode == "both" and abs(offset_mm) < 0.02 * self.geometry.cell_m * 1000:
                     # centred between two walls: on average the mouse faces the
                     # corridor, so the encoder heading drifts back to it slowly
