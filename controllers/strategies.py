@@ -6,7 +6,8 @@
   and optimistic back, so that the way home explores a different direction.
 - ``proven``: optimistic to the goal, then keep exploring until the shortest
   path is proven (optimistic and pessimistic costs equal: no unexplored cell
-  could make it shorter), then pessimistic back.
+  could make it shorter), then pessimistic back. The firmware cuts the proof
+  short when the way home and a speedrun would no longer fit the contest's time.
 """
 
 from __future__ import annotations

@@ -185,3 +185,36 @@ def test_a_firmware_exception_is_a_failed_run_not_a_traceback(monkeypatch):
     report = Mission(mazegen.generate(3, 5, 5), seed=0).run()
     assert not report["success"]
     assert report["failure"] == "firmware error: ZeroDivisionError: division by zero"
+
+
+def test_proof_gives_way_when_the_contest_time_runs_short():
+    maze = mazegen.generate(10, 10, 10, mazegen.GeneratorConfig(loops=0.3))
+
+    def mission(contest_time_s):
+        geo = dataclasses.replace(geometry(maze), contest_time_s=contest_time_s)
+        firmware = MouseFirmware(FirmwareConfig(geometry=geo))
+        mouse, _, cells = fly(maze, firmware, seconds=900)
+        assert firmware.phase == DONE and cells[-1] in maze.goals
+        return firmware, mouse.t, cells
+
+    firmware, full_time, cells = mission(600.0)
+    assert not firmware.proof_given_up and len(cells) - 1 == maze.shortest_path_length()
+    assert full_time > 42  # the proof takes long enough to be worth cutting short
+    firmware, t, _ = mission(40.0)
+    assert firmware.proof_given_up and t <= 40.0
+
+
+def test_a_quarter_turn_carries_the_lateral_offset_into_the_next_straight():
+    maze = mazegen.generate(3, 5, 5)
+    cell = geometry(maze).cell_m
+    first_boundary = cell / 2 + FirmwareConfig().sense_offset_cells * cell
+    for turn, expected_ahead in ((3, 0.010), (1, -0.010), (2, 0.0)):
+        firmware = firmware_for(maze)
+        # ranged 10 mm left of the corridor's centre line, just now
+        firmware._lateral = (0.010, firmware.t)
+        firmware._begin_spin(turn, then=lambda f=firmware: f._begin_straight(70, 600.0, cell))
+        firmware._finish_motion()
+        straight = firmware._straight
+        # turning left, left of the line is ahead along the new corridor; right, behind
+        assert straight.next_cell_m == pytest.approx(first_boundary - expected_ahead)
+        assert straight.stop_m == pytest.approx(cell - expected_ahead)

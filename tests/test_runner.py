@@ -8,8 +8,16 @@ import time
 
 import pytest
 
+from controllers.firmware import FirmwareConfig
 from mousesim import mazegen
-from mousesim.runner import Mission, MissionConfig, RunConfig, load_config, wall_map_errors
+from mousesim.runner import (
+    HalfSizeFirmware,
+    Mission,
+    MissionConfig,
+    RunConfig,
+    load_config,
+    wall_map_errors,
+)
 
 SMALL = mazegen.generate(7, 5, 5)
 
@@ -46,6 +54,7 @@ def test_report_fields(small_report):
                   "real_time_factor", "physics_steps"):
         assert field in small_report
     assert set(small_report["explore"]) == {"sim_time_s", "steps", "cells_visited", "distance_m"}
+    assert small_report["proof_given_up"] is False
     assert set(small_report["speedrun"]) == {"sim_time_s", "path", "reached_goal",
                                              "max_speed_mps"}
 
@@ -84,6 +93,22 @@ def test_config_file_changes_the_run(tmp_path):
     slow = Mission(SMALL, MissionConfig(run=RunConfig(time_limit_s=4.0)), seed=1).run()
     fast = Mission(SMALL, config, seed=1).run()
     assert fast["explore"]["distance_m"] > slow["explore"]["distance_m"]
+
+
+def test_the_half_size_mouse_has_its_own_speeds(tmp_path):
+    path = tmp_path / "both.toml"
+    path.write_text("[firmware]\nbase_pwm = 60\nwall_kp = 700.0\n[halfsize]\nbase_pwm = 90\n")
+    config = load_config(path)
+    classic, half = config.firmware_for("classic"), config.firmware_for("halfsize")
+    assert (classic.base_pwm, half.base_pwm) == (60, 90)
+    assert half.wall_kp == classic.wall_kp == 700.0  # [firmware] sets the rest for both
+    assert half.turn_pwm == HalfSizeFirmware().turn_pwm != FirmwareConfig().turn_pwm
+    both = config.with_firmware(turn_pwm=50, strategy="revised")
+    assert both.firmware_for("halfsize").turn_pwm == both.firmware_for("classic").turn_pwm == 50
+    assert both.firmware_for("halfsize").strategy == "revised"
+    half_maze = mazegen.generate(2, 17, 17)  # above 16x16: a half-size maze
+    mission = Mission(half_maze, config, seed=0)
+    assert mission.sim.scale.name == "halfsize" and mission.firmware.config.base_pwm == 90
 
 
 def cli(*args, **kwargs):

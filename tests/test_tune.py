@@ -52,6 +52,8 @@ def test_killed_study_resumes_and_best_toml_changes_the_run(tmp_path):
     assert "[firmware]" in out.read_text()
     default = load_config(base)
     tuned = load_config(out).firmware
+    # the speeds were tried on both mice, so the half-size table carries them too
+    assert load_config(out).halfsize.turn_pwm == tuned.turn_pwm
     assert tuned != default.firmware
     maze = mazes.load(maze_file)
     a = Mission(maze, default, seed=0).run()
