@@ -218,3 +218,32 @@ def test_a_quarter_turn_carries_the_lateral_offset_into_the_next_straight():
         # turning left, left of the line is ahead along the new corridor; right, behind
         assert straight.next_cell_m == pytest.approx(first_boundary - expected_ahead)
         assert straight.stop_m == pytest.approx(cell - expected_ahead)
+
+
+def test_where_the_side_walls_end_the_mouse_straightens_up():
+    """The wall PID steers the mouse back to the centre line; where the walls end,
+    the encoder PID must bring it back to the corridor's heading, not hold the
+    angle it was steering at (which would carry it sideways across the open maze)."""
+    from mousesim.maze import EAST, NORTH, SOUTH, WEST
+
+    width, height = 3, 7
+
+    def walls(c, d):  # a wall on the start cell's left, open floor beyond
+        boundary = ((d == WEST and c[0] == 0) or (d == EAST and c[0] == width - 1)
+                    or (d == SOUTH and c[1] == 0) or (d == NORTH and c[1] == height - 1))
+        return boundary or (c == (1, 0) and d == WEST)
+
+    maze = Maze.from_cell_walls(width, height, walls, start=(1, 0), goals=((1, height - 1),))
+    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze)))
+    cell = geometry(maze).cell_m
+    mouse = KinematicMouse(maze)
+    mouse.x = 1.5 * cell + 0.015  # 15 mm right of the centre line: the wall PID turns it left
+    readings, track = mouse.readings(), {}
+    while mouse.y < 5.0 * cell and mouse.t < 20:
+        readings = mouse.step(firmware.loop(readings))
+        for mark in (2.5, 4.5):
+            if mark not in track and mouse.y >= mark * cell:
+                track[mark] = mouse.x
+    assert set(track) == {2.5, 4.5}
+    # over two open cells the mouse holds its line to within 3 mm
+    assert abs(track[4.5] - track[2.5]) < 0.003
