@@ -117,24 +117,40 @@ class FirmwareConfig:
     """How far past a cell boundary (in cells) the walls of the new cell are read."""
     front_reliable_mm: int = 40
     """Closest front reading trusted to correct a stop: the VL53L0X scatters below ~30 mm."""
+    search_turn_radius_cells: float = 0.30
+    """Size (in cells) of the smooth quarter turns while exploring and returning: each
+    starts this far before the cell centre and ends this far past it; 0 stops at the
+    centre and turns in place instead. The curvature eases in and out, so the
+    tightest radius is about 0.8 of this. The turn must start after the sense point;
+    a smaller turn keeps the inner wheel further from the corner post."""
+    search_turn_pwm: int = 70
+    """Base PWM of a smooth turn, at most the DRIVE base: the heading has to follow the
+    turn's curvature through the motors' lag."""
     celebration_s: float = 5.0
     celebration_pwm: int = 40
     geometry: Geometry = field(default_factory=Geometry)
 
     def __post_init__(self) -> None:
         legs(self.strategy)  # a ValueError that names the valid strategies
-        for name in ("base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "celebration_pwm"):
+        for name in ("base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "celebration_pwm",
+                     "search_turn_pwm"):
             value = getattr(self, name)
             if not 0 < value <= PWM_MAX:
                 raise ValueError(f"{name} must be within 1..255, not {value}")
-        if self.min_pwm >= min(self.base_pwm, self.turn_pwm):
-            raise ValueError("min_pwm must be below base_pwm and turn_pwm")
+        if self.min_pwm >= min(self.base_pwm, self.turn_pwm, self.search_turn_pwm):
+            raise ValueError("min_pwm must be below base_pwm, turn_pwm and search_turn_pwm")
         for name in ("accel_pwm_per_s", "speedrun_accel_pwm_per_s", "decel_mps2",
                      "turn_decel_rad_s2", "pwm_per_wheel_rad_s", "max_steer_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive")
         if not 0 <= self.sense_offset_cells < 0.5:
             raise ValueError("sense_offset_cells must be within 0..0.5")
+        size = self.search_turn_radius_cells * self.geometry.cell_m
+        if size and not (self.geometry.track_m / 2 < 1 / ArcProfile(size).peak_curvature
+                         and size <= (0.5 - self.sense_offset_cells) * self.geometry.cell_m):
+            raise ValueError("search_turn_radius_cells must be 0, or large enough that the "
+                             "inner wheel keeps rolling forwards and within "
+                             "0.5 - sense_offset_cells")
 
 
 @dataclass
@@ -151,6 +167,9 @@ class _Straight:
     front_ranging: tuple[int, float] | None = None
     """The last fresh front reading (mm) on this straight, and the distance travelled
     when it was taken."""
+    arc_m: float | None = None
+    """Distance at which a smooth quarter turn (``arc_turn``) takes over from the straight."""
+    arc_turn: int = 0
 
 
 @dataclass
@@ -164,8 +183,67 @@ class _Spin:
     max_pwm: int
 
 
+class ArcProfile:
+    """A smooth quarter turn that ends ``size_m`` ahead and ``size_m`` aside of where it
+    starts: the curvature ramps up over the first ``EASE`` of the way, holds, and
+    ramps down over the last, so that the wheels' speeds change without a step."""
+
+    EASE = 0.25
+
+    def __init__(self, size_m: float):
+        lo, hi = 1e-3, 1e4  # peak curvature (1/m): bisect on the forward displacement
+        for _ in range(50):
+            self._set(math.sqrt(lo * hi))
+            steps = 200
+            ds = self.length_m / steps
+            forward = sum(math.cos(self.angle((i + 0.5) * ds)) * ds for i in range(steps))
+            lo, hi = (self.peak_curvature, hi) if forward > size_m else (lo, self.peak_curvature)
+
+    def _set(self, peak_curvature: float) -> None:
+        self.peak_curvature = peak_curvature
+        self.length_m = math.pi / 2 / peak_curvature / (1 - self.EASE)
+        self.ease_m = self.EASE * self.length_m
+
+    def curvature(self, s: float) -> float:
+        """Curvature (1/m) after ``s`` metres."""
+        if not 0 <= s <= self.length_m:
+            return 0.0
+        return self.peak_curvature * min(1.0, s / self.ease_m, (self.length_m - s) / self.ease_m)
+
+    def angle(self, s: float) -> float:
+        """Heading change (rad) after ``s`` metres: the curvature's integral."""
+        k, length, ease = self.peak_curvature, self.length_m, self.ease_m
+        s = max(0.0, min(length, s))
+        if s <= ease:
+            return k * s * s / (2 * ease)
+        if s <= length - ease:
+            return k * ease / 2 + k * (s - ease)
+        return math.pi / 2 - k * (length - s) ** 2 / (2 * ease)
+
+
+@dataclass
+class _Arc:
+    """A smooth quarter turn at speed: the heading follows the distance driven."""
+
+    ref: tuple[int, int]
+    direction: int
+    """+1 anticlockwise (left), -1 clockwise (right)."""
+    theta0: float
+    """The cardinal heading it turns from."""
+    pwm: int
+    """Base PWM in the turn."""
+    max_pwm: int
+    """Base PWM of the straight after it."""
+
+
 class MouseFirmware:
     """The firmware of the design's mouse. ``setup`` then ``loop`` each control period."""
+
+    MOTOR_LAG_S = 0.06
+    """About the time the wheels take to follow a PWM step: a smooth turn's feedforward
+    looks this far ahead."""
+    ARC_KD_S = 0.05
+    """A smooth turn's heading-rate gain, relative to its heading gain (seconds)."""
 
     def __init__(self, config: FirmwareConfig | None = None):
         self.setup(config or FirmwareConfig())
@@ -192,8 +270,13 @@ class MouseFirmware:
         self.flood: list[list[int]] | None = None
         self.cell_moves = 0
         self.proof_given_up = False
+        self.longest_spin_s = 1.0
+        """The longest in-place turn so far (s); a guess until the first one is timed."""
+        self._spins_timed = 0
         """The proof leg ended for want of time, not because the path was proven."""
         self.sense_offset_m = config.sense_offset_cells * g.cell_m
+        self.turn_size_m = config.search_turn_radius_cells * g.cell_m
+        self.arc_profile = ArcProfile(self.turn_size_m) if self.turn_size_m else None
         self.m_per_count = 2 * math.pi * g.wheel_radius_m / g.counts_per_wheel_rev
         self.counts_per_rad = (g.track_m / 2) / self.m_per_count
         cell_mm = g.cell_m * 1000
@@ -220,6 +303,7 @@ class MouseFirmware:
         self._straight: _Straight | None = None
         self._progress_history: list[tuple[float, float]] = []
         self._spin: _Spin | None = None
+        self._arc: _Arc | None = None
         self._after_stop: list = []
         self._settle_since: float | None = None
         self._last_side: tuple[int, int] | None = None
@@ -287,7 +371,7 @@ class MouseFirmware:
         front = readings.tof_mm.get("front")
         if self._front_fresh and front is not None:
             s.front_ranging = (front, travelled)
-        if self.state == DRIVE and s.stop_m is not None:
+        if self.state == DRIVE and (s.stop_m is not None or s.arc_m is not None):
             self._front_correction()
         if travelled < s.next_cell_m:
             return
@@ -362,18 +446,32 @@ class MouseFirmware:
 
     def _out_of_time(self) -> bool:
         """Would the way home and a speedrun still fit in the contest's time after
-        exploring one more cell? Estimated at the mission's own pace so far (time per
-        cell move, turns and celebration included), with a margin."""
+        exploring one more cell? The way home at the mission's own pace so far (time
+        per cell move, turns and celebration included) with a margin, the speedrun by
+        its planned path."""
         if self.cell_moves < 10:
             return False
-        start = tuple(self.geometry.start)
+        g = self.geometry
+        start = tuple(g.start)
         home = self.walls.flood([start], False)[self.cell[0]][self.cell[1]]
-        run = self.walls.flood(self.goals, False)[start[0]][start[1]]
-        if home >= UNREACHABLE or run >= UNREACHABLE:
+        run = self.walls.path(start, g.start_heading, self.goals, optimistic=False)
+        if home >= UNREACHABLE or run is None:
             return False  # no known way yet: exploring is the only way on
         per_cell = self.t / self.cell_moves
-        needed = (home + run + 1) * per_cell * 1.25 + 10.0
-        return self.t + needed > self.geometry.contest_time_s
+        needed = (home + 1) * per_cell * 1.25 + self._speedrun_estimate(run) + 10.0
+        return self.t + needed > g.contest_time_s
+
+    def _speedrun_estimate(self, path: list[Cell]) -> float:
+        """Seconds a speedrun along ``path`` takes, erring long: each cell at the cruise
+        speed the motor calibration gives for the speedrun PWM (which the mouse
+        exceeds), and per straight the ramp up, the braking and the longest spin seen."""
+        cfg, g = self.config, self.geometry
+        moves = [next(d for d in range(4) if step(a, d) == b) for a, b in zip(path, path[1:])]
+        straights = 1 + sum(a != b for a, b in zip(moves, moves[1:]))
+        cruise = (cfg.speedrun_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s * g.wheel_radius_m
+        ramp_s = (cfg.speedrun_pwm - cfg.min_pwm) / cfg.speedrun_accel_pwm_per_s
+        per_straight = ramp_s + cruise / cfg.decel_mps2 + self.longest_spin_s
+        return len(moves) * g.cell_m / cruise + straights * per_straight
 
     def _decide_on_entry(self, travelled: float) -> None:
         """In a new cell while driving: carry straight on, or stop at its centre."""
@@ -381,7 +479,13 @@ class MouseFirmware:
         if direction == self.heading:
             return
         s = self._straight
-        s.stop_m = travelled + self.geometry.cell_m / 2 - self.sense_offset_m
+        centre_m = travelled + self.geometry.cell_m / 2 - self.sense_offset_m
+        turn = (direction - self.heading) % 4 if isinstance(direction, int) else 0
+        if turn in (1, 3) and self.arc_profile:
+            self._log_turn(turn)
+            s.arc_m, s.arc_turn = centre_m - self.turn_size_m, turn
+            return
+        s.stop_m = centre_m
         self._after_stop = [self._decide_at_centre]
 
     def _decide_at_centre(self) -> None:
@@ -400,11 +504,13 @@ class MouseFirmware:
         if turn == 0:
             self._begin_straight(self.config.base_pwm, self.config.accel_pwm_per_s, None)
             return
-        name = {1: "right", 2: "around", 3: "left"}[turn]
-        if self.phase in (EXPLORE, RETURN):
-            self.turn_log.append((self.cell, name))
+        self._log_turn(turn)
         self._begin_spin(turn, then=lambda: self._begin_straight(
             self.config.base_pwm, self.config.accel_pwm_per_s, None))
+
+    def _log_turn(self, turn: int) -> None:
+        if self.phase in (EXPLORE, RETURN):
+            self.turn_log.append((self.cell, {1: "right", 2: "around", 3: "left"}[turn]))
 
     def _arrive(self) -> None:
         leg = self.leg
@@ -452,7 +558,7 @@ class MouseFirmware:
         self.state = IDLE
         self.phase = FAILED
         self.message = message
-        self._straight = self._spin = None
+        self._straight = self._spin = self._arc = None
 
     # -- speedrun ------------------------------------------------------------------------
 
@@ -508,18 +614,22 @@ class MouseFirmware:
         return counts * self.m_per_count
 
     def _begin_straight(self, max_pwm: int, accel: float, stop_m: float | None,
-                        keep_state: bool = False) -> None:
-        """Drive straight from a cell centre."""
+                        keep_state: bool = False, rolling_pwm: int | None = None) -> None:
+        """Drive straight from a cell centre (or ``_ahead_m`` past it); out of a smooth
+        turn, the ramp starts at ``rolling_pwm`` instead of from rest."""
         if not keep_state:
             self.state = DRIVE
         ahead, self._ahead_m = self._ahead_m, 0.0
         first_boundary = self.geometry.cell_m / 2 + self.sense_offset_m - ahead
         if stop_m is not None:
             stop_m -= ahead
-        self._progress_history = []
-        self._straight = _Straight(ref=self.encoders, t0=self.t, max_pwm=max_pwm, accel=accel,
+        rolling = rolling_pwm is not None
+        t0 = self.t - (rolling_pwm - self.config.min_pwm) / accel if rolling else self.t
+        if not rolling:
+            self._progress_history = []
+        self._straight = _Straight(ref=self.encoders, t0=t0, max_pwm=max_pwm, accel=accel,
                                    stop_m=stop_m, next_cell_m=first_boundary)
-        self._spin = None
+        self._spin = self._arc = None
         self._enc_target = self._heading_target(0)
         self.enc_pid.reset()
         self.wall_pid.reset()
@@ -548,15 +658,7 @@ class MouseFirmware:
             angle -= 2 * math.pi
         if not keep_state:
             self.state = ROTATE
-        # Off the centre line of this corridor is off the cell centre along the next one:
-        # the next straight starts that much ahead (left of the line, turning left) or
-        # behind (turning right).
-        self._ahead_m = 0.0
-        if turn != 2 and self._lateral is not None and self.t - self._lateral[1] < 0.15:
-            limit = 0.2 * self.geometry.cell_m
-            left_of_line = max(-limit, min(limit, self._lateral[0]))
-            self._ahead_m = left_of_line if turn == 3 else -left_of_line
-        self._lateral = None
+        self._ahead_m = self._ahead_after_turn(turn)
         self._straight = None
         self._progress_history = []
         self._spin = _Spin(ref=self.encoders, t0=self.t, direction=1 if angle > 0 else -1,
@@ -569,12 +671,37 @@ class MouseFirmware:
 
         self._after_stop = [done]
 
-    def _front_correction(self) -> None:
-        """Stopping before a known front wall: trust the front ToF while it is in range.
+    def _ahead_after_turn(self, turn: int) -> float:
+        """How far ahead of the cell centre a quarter turn puts the mouse along the new
+        corridor, from its last lateral offset: left of the centre line is ahead
+        turning left and behind turning right."""
+        lateral, self._lateral = self._lateral, None
+        if turn == 2 or lateral is None or self.t - lateral[1] >= 0.15:
+            return 0.0
+        limit = 0.2 * self.geometry.cell_m
+        left_of_line = max(-limit, min(limit, lateral[0]))
+        return left_of_line if turn == 3 else -left_of_line
 
-        The stop point is set from the last ranging and where the mouse was when it
-        was taken, so that a ranging from just before the wall became known (a
-        half-size cell leaves little room after the sense point) still counts."""
+    def _begin_arc(self) -> None:
+        """A smooth quarter turn at search speed, from ``radius`` before the cell centre
+        on the old centre line to ``radius`` past it on the new one."""
+        s = self._straight
+        turn = s.arc_turn
+        self.state = ROTATE
+        self._arc = _Arc(ref=self.encoders, direction=1 if turn == 3 else -1,
+                         theta0=self._cardinal(self.heading),
+                         pwm=min(s.max_pwm, self.config.search_turn_pwm), max_pwm=s.max_pwm)
+        self._yaw_history = []
+        self._ahead_m = self.turn_size_m + self._ahead_after_turn(turn)
+        self._straight = None
+
+    def _front_correction(self) -> None:
+        """Stopping, or turning, before a known front wall: trust the front ToF while it
+        is in range.
+
+        The mark is set from the last ranging and where the mouse was when it was
+        taken, so that a ranging from just before the wall became known (a half-size
+        cell leaves little room after the sense point) still counts."""
         s = self._straight
         if s.front_ranging is None or self.walls.wall(self.cell, self.heading) is not True:
             return
@@ -582,14 +709,26 @@ class MouseFirmware:
         cell_mm = self.geometry.cell_m * 1000
         low = max(self.front_at_centre_mm + 10, self.config.front_reliable_mm)
         if low < front < self.front_at_centre_mm + cell_mm * 0.6:
-            s.stop_m = travelled_then + (front - self.front_at_centre_mm) / 1000
+            centre_m = travelled_then + (front - self.front_at_centre_mm) / 1000
+            if s.arc_m is not None:
+                s.arc_m = centre_m - self.turn_size_m
+            else:
+                s.stop_m = centre_m
 
     def _motors(self, readings: Readings, dt: float) -> tuple[int, int]:
-        if self.state == IDLE or (self._straight is None and self._spin is None):
+        if self.state == IDLE:
             return 0, 0
         if self._straight is not None:
-            return self._drive_straight(readings, dt)
-        return self._drive_spin(dt)
+            s = self._straight
+            if s.arc_m is not None and self._travelled(s.ref) >= s.arc_m:
+                self._begin_arc()
+            else:
+                return self._drive_straight(readings, dt)
+        if self._arc is not None:
+            return self._drive_arc(readings, dt)
+        if self._spin is not None:
+            return self._drive_spin(dt)
+        return 0, 0
 
     def _wheel_speed(self, progress_counts: float) -> float:
         """Wheel speed (rad/s) along the current motion, from the last ~8 ms of counts."""
@@ -636,7 +775,12 @@ class MouseFirmware:
         return self.t - self._settle_since >= 0.02
 
     def _finish_motion(self) -> None:
-        self._straight = self._spin = None
+        spin = self._spin
+        if spin is not None and spin.target_counts is not None:
+            took = self.t - spin.t0
+            self.longest_spin_s = max(took, self.longest_spin_s) if self._spins_timed else took
+            self._spins_timed += 1
+        self._straight = self._spin = self._arc = None
         self._settle_since = None
         actions, self._after_stop = self._after_stop, []
         for action in actions:
@@ -710,6 +854,37 @@ class MouseFirmware:
                 return 0.0
             return steer
         return self.enc_pid.update(self._enc_target, diff, dt)
+
+    def _drive_arc(self, readings: Readings, dt: float) -> tuple[int, int]:
+        """The turn's wheel speeds as feedforward (looking ahead by the motors' lag), and
+        a PD on how far the heading, and its rate, lag the profile's. Past the profile's
+        end it holds the new heading until the turning has died down."""
+        arc, profile, cfg = self._arc, self.arc_profile, self.config
+        r = self.geometry.wheel_radius_m
+        travelled = self._travelled(arc.ref)
+        speed = max(0.0, self._wheel_speed(travelled / self.m_per_count)) * r
+        turned = (self.theta - arc.theta0) * arc.direction
+        history = self._yaw_history
+        history.append((self.t, turned))
+        if len(history) > 5:
+            history.pop(0)
+        (t0, turned0) = history[0]
+        yaw_rate = (turned - turned0) / (self.t - t0) if self.t > t0 else 0.0
+        lag = profile.angle(travelled) - turned
+        lag_rate = speed * profile.curvature(travelled) - yaw_rate
+        settled = abs(lag) < math.radians(1.5) and abs(lag_rate) < 0.5
+        if travelled >= profile.length_m and (settled or travelled > 2 * profile.length_m):
+            self.heading = (self.heading + (3 if arc.direction > 0 else 1)) % 4
+            self._ahead_m += travelled - profile.length_m
+            self._begin_straight(arc.max_pwm, cfg.accel_pwm_per_s, None, rolling_pwm=arc.pwm)
+            return self._drive_straight(readings, dt)
+        curvature = profile.curvature(travelled + speed * self.MOTOR_LAG_S)
+        differential = speed / r * curvature * self.geometry.track_m / 2  # wheel rad/s
+        counts = 2 * self.counts_per_rad  # count difference per radian
+        steer = arc.direction * (cfg.pwm_per_wheel_rad_s * differential
+                                 + cfg.enc_kp * counts * lag
+                                 + self.ARC_KD_S * cfg.enc_kp * counts * lag_rate)
+        return _pwm(arc.pwm - steer), _pwm(arc.pwm + steer)
 
     def _drive_spin(self, dt: float) -> tuple[int, int]:
         spin = self._spin

@@ -34,6 +34,7 @@ SEARCH_SPACE: dict[str, tuple[str, float, float]] = {
     "base_pwm": ("int", 50, 110),
     "speedrun_pwm": ("int", 80, 170),
     "turn_pwm": ("int", 35, 90),
+    "search_turn_pwm": ("int", 40, 90),
     "wall_kp": ("float", 300.0, 2000.0),
     "wall_kd": ("float", 5.0, 120.0),
     "enc_kp": ("float", 0.3, 4.0),

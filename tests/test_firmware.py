@@ -1,6 +1,7 @@
 """The firmware's FSM, driven by scripted and kinematic readings: no physics."""
 
 import dataclasses
+import math
 
 import pytest
 from kinematic import KinematicMouse, geometry
@@ -199,9 +200,9 @@ def test_proof_gives_way_when_the_contest_time_runs_short():
 
     firmware, full_time, cells = mission(600.0)
     assert not firmware.proof_given_up and len(cells) - 1 == maze.shortest_path_length()
-    assert full_time > 42  # the proof takes long enough to be worth cutting short
-    firmware, t, _ = mission(40.0)
-    assert firmware.proof_given_up and t <= 40.0
+    assert full_time > 30  # the proof takes long enough to be worth cutting short
+    firmware, t, _ = mission(27.0)
+    assert firmware.proof_given_up and t <= 27.0
 
 
 def test_a_quarter_turn_carries_the_lateral_offset_into_the_next_straight():
@@ -247,3 +248,67 @@ def test_where_the_side_walls_end_the_mouse_straightens_up():
     assert set(track) == {2.5, 4.5}
     # over two open cells the mouse holds its line to within 3 mm
     assert abs(track[4.5] - track[2.5]) < 0.003
+
+
+def test_the_smooth_turns_profile_ends_a_quarter_turn_on_the_new_centre_line():
+    from controllers.firmware import ArcProfile
+
+    size = 0.054
+    profile = ArcProfile(size)
+    # integrate the curvature independently, in small steps
+    x = y = heading = 0.0
+    steps = 20000
+    ds = profile.length_m / steps
+    for i in range(steps):
+        heading += profile.curvature((i + 0.5) * ds) * ds
+        x += math.cos(heading) * ds
+        y += math.sin(heading) * ds
+    assert heading == pytest.approx(math.pi / 2, abs=1e-4)
+    assert profile.angle(profile.length_m) == pytest.approx(math.pi / 2)
+    assert x == pytest.approx(size, abs=2e-4) and y == pytest.approx(size, abs=2e-4)
+    # no step in the wheel speeds: the curvature starts and ends at zero
+    assert profile.curvature(0.0) == 0.0 and profile.curvature(profile.length_m) == 0.0
+    assert 1 / profile.peak_curvature > 0.074 / 2  # the inner wheel keeps rolling forwards
+
+
+@pytest.mark.parametrize("size", [0.19, 0.40])
+def test_a_smooth_turn_that_does_not_fit_is_refused(size):
+    with pytest.raises(ValueError, match="search_turn_radius_cells"):
+        FirmwareConfig(search_turn_radius_cells=size)
+
+
+def _corner_maze():
+    """North one cell from the start, then the only way on is east."""
+    from mousesim.maze import EAST, NORTH, SOUTH, WEST
+
+    def walls(c, d):
+        x, y = c
+        open_ = {((0, 0), NORTH), ((0, 1), SOUTH), ((0, 1), EAST), ((1, 1), WEST),
+                 ((1, 1), EAST), ((2, 1), WEST)}
+        return (c, d) not in open_
+    return Maze.from_cell_walls(3, 2, walls, start=(0, 0), goals=((2, 1),))
+
+
+@pytest.mark.parametrize("radius_cells", [0.30, 0.0])
+def test_quarter_turns_while_exploring_are_smooth_unless_switched_off(radius_cells):
+    maze = _corner_maze()
+    firmware = firmware_for(maze, search_turn_radius_cells=radius_cells)
+    mouse = KinematicMouse(maze)
+    readings = mouse.readings()
+    slowest_in_corner, turned_in = math.inf, None
+    while not firmware.goal_reached and mouse.t < 10:
+        command = firmware.loop(readings)
+        readings = mouse.step(command)
+        if mouse.cell == (0, 1):
+            speed = (mouse.w[0] + mouse.w[1]) / 2 * 0.016
+            slowest_in_corner = min(slowest_in_corner, speed)
+        if mouse.cell == (1, 1) and turned_in is None:
+            turned_in = (mouse.y - 1.5 * 0.18, math.degrees(mouse.yaw), mouse.t)
+    assert firmware.goal_reached and turned_in is not None
+    lateral, yaw, _ = turned_in
+    assert firmware.turn_log == [((0, 1), "right")]
+    if radius_cells:
+        assert slowest_in_corner > 0.2  # m/s: it turns at speed
+        assert abs(lateral) < 0.006 and abs(yaw) < 4.0  # on the new centre line, heading east
+    else:
+        assert slowest_in_corner < 0.01  # it stops and turns in place
