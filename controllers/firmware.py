@@ -232,8 +232,7 @@ class _Arc:
     """The cardinal heading it turns from."""
     pwm: int
     """Base PWM in the turn."""
-    max_pwm: int
-    """Base PWM of the straight after it."""
+    t0: float
 
 
 class MouseFirmware:
@@ -273,6 +272,10 @@ class MouseFirmware:
         self.longest_spin_s = 1.0
         """The longest in-place turn so far (s); a guess until the first one is timed."""
         self._spins_timed = 0
+        self.longest_arc_s = 0.0
+        """The longest smooth turn so far (s)."""
+        self.cruise_wheel_rad_s = 0.0
+        """Wheel speed measured cruising at the DRIVE base PWM (averaged)."""
         """The proof leg ended for want of time, not because the path was proven."""
         self.sense_offset_m = config.sense_offset_cells * g.cell_m
         self.turn_size_m = config.search_turn_radius_cells * g.cell_m
@@ -304,6 +307,8 @@ class MouseFirmware:
         self._progress_history: list[tuple[float, float]] = []
         self._spin: _Spin | None = None
         self._arc: _Arc | None = None
+        self._after_arc = None
+        """What follows the smooth turn: given its PWM, begins the next straight."""
         self._after_stop: list = []
         self._settle_since: float | None = None
         self._last_side: tuple[int, int] | None = None
@@ -314,9 +319,9 @@ class MouseFirmware:
         self._last_front: int | None = None
         self._front_fresh = False
         self._speedrun_runs: list[tuple[int, int]] = []
-        self._lateral: tuple[float, float] | None = None
-        """The last lateral offset from the side walls (m, + left of the centre line)
-        and when it was ranged."""
+        self._lateral: tuple[float, float, Cell] | None = None
+        """The last lateral offset from the side walls (m, + left of the centre line),
+        when it was ranged, and in which cell."""
         self._ahead_m = 0.0
         """How far past the cell centre the next straight starts (set by a turn)."""
         self._celebrate_until: float | None = None
@@ -462,15 +467,20 @@ class MouseFirmware:
         return self.t + needed > g.contest_time_s
 
     def _speedrun_estimate(self, path: list[Cell]) -> float:
-        """Seconds a speedrun along ``path`` takes, erring long: each cell at the cruise
-        speed the motor calibration gives for the speedrun PWM (which the mouse
-        exceeds), and per straight the ramp up, the braking and the longest spin seen."""
+        """Seconds a speedrun along ``path`` takes, erring long: each cell at the
+        speedrun's cruise speed, and per straight the whole ramp up, the whole braking
+        and the longest turn timed so far (smooth or in place, as the speedrun turns)."""
         cfg, g = self.config, self.geometry
         moves = [next(d for d in range(4) if step(a, d) == b) for a, b in zip(path, path[1:])]
         straights = 1 + sum(a != b for a, b in zip(moves, moves[1:]))
-        cruise = (cfg.speedrun_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s * g.wheel_radius_m
+        # the cruise speed measured at the base PWM, scaled to the speedrun PWM, or the
+        # motor calibration's (which the mouse exceeds) until it has been measured
+        calibrated = (cfg.base_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
+        per_pwm = max(calibrated, self.cruise_wheel_rad_s) / (cfg.base_pwm - cfg.min_pwm)
+        cruise = (cfg.speedrun_pwm - cfg.min_pwm) * per_pwm * g.wheel_radius_m
         ramp_s = (cfg.speedrun_pwm - cfg.min_pwm) / cfg.speedrun_accel_pwm_per_s
-        per_straight = ramp_s + cruise / cfg.decel_mps2 + self.longest_spin_s
+        turn_s = self.longest_arc_s if self.arc_profile else self.longest_spin_s
+        per_straight = ramp_s + cruise / cfg.decel_mps2 + turn_s
         return len(moves) * g.cell_m / cruise + straights * per_straight
 
     def _decide_on_entry(self, travelled: float) -> None:
@@ -484,6 +494,8 @@ class MouseFirmware:
         if turn in (1, 3) and self.arc_profile:
             self._log_turn(turn)
             s.arc_m, s.arc_turn = centre_m - self.turn_size_m, turn
+            self._after_arc = lambda pwm: self._begin_straight(
+                self.config.base_pwm, self.config.accel_pwm_per_s, None, rolling_pwm=pwm)
             return
         s.stop_m = centre_m
         self._after_stop = [self._decide_at_centre]
@@ -582,7 +594,9 @@ class MouseFirmware:
         self.message = ""
         self._next_speedrun_run()
 
-    def _next_speedrun_run(self) -> None:
+    def _next_speedrun_run(self, rolling_pwm: int | None = None) -> None:
+        """The next straight run of the planned path; ``rolling_pwm`` when it follows a
+        smooth turn, already facing its way."""
         if not self._speedrun_runs:
             self.state = IDLE
             self.sr_state = ""
@@ -592,20 +606,31 @@ class MouseFirmware:
         direction, cells = self._speedrun_runs.pop(0)
         turn = (direction - self.heading) % 4
         c = self.geometry.cell_m
+        cfg = self.config
 
-        def drive() -> None:
+        def drive(rolling_pwm: int | None = None) -> None:
             self.state = SPEEDRUN
             self.sr_state = SR_DRIVING
+            if self._speedrun_runs and self.arc_profile:
+                # on at speed into a smooth turn before the run's last cell centre
+                ahead = self._ahead_m
+                self._begin_straight(cfg.speedrun_pwm, cfg.speedrun_accel_pwm_per_s, None,
+                                     keep_state=True, rolling_pwm=rolling_pwm)
+                s = self._straight
+                s.arc_m = cells * c - ahead - self.turn_size_m
+                s.arc_turn = (self._speedrun_runs[0][0] - direction) % 4
+                self._after_arc = lambda pwm: self._next_speedrun_run(rolling_pwm=pwm)
+                return
             # from a centre to the centre of the run's last cell, braking in time
-            self._begin_straight(self.config.speedrun_pwm, self.config.speedrun_accel_pwm_per_s,
-                                 cells * c, keep_state=True)
+            self._begin_straight(cfg.speedrun_pwm, cfg.speedrun_accel_pwm_per_s, cells * c,
+                                 keep_state=True, rolling_pwm=rolling_pwm)
             self._after_stop = [self._next_speedrun_run]
 
-        if turn:
+        if turn and rolling_pwm is None:
             self.sr_state = SR_TURNING
             self._begin_spin(turn, then=drive, keep_state=True)
         else:
-            drive()
+            drive(rolling_pwm)
 
     # -- motion primitives -------------------------------------------------------------
 
@@ -676,10 +701,13 @@ class MouseFirmware:
         corridor, from its last lateral offset: left of the centre line is ahead
         turning left and behind turning right."""
         lateral, self._lateral = self._lateral, None
-        if turn == 2 or lateral is None or self.t - lateral[1] >= 0.15:
+        # only a fresh ranging of this cell's walls: ranged from the cell before, where
+        # the walls end, the sensors see past the posts
+        if turn == 2 or lateral is None or self.t - lateral[1] >= 0.15 or lateral[2] != self.cell:
             return 0.0
-        limit = 0.2 * self.geometry.cell_m
-        left_of_line = max(-limit, min(limit, lateral[0]))
+        left_of_line = lateral[0]
+        if abs(left_of_line) > 0.2 * self.geometry.cell_m:
+            return 0.0  # more likely a ranging past a post than so far off the line
         return left_of_line if turn == 3 else -left_of_line
 
     def _begin_arc(self) -> None:
@@ -687,10 +715,13 @@ class MouseFirmware:
         on the old centre line to ``radius`` past it on the new one."""
         s = self._straight
         turn = s.arc_turn
-        self.state = ROTATE
+        if self.state == SPEEDRUN:
+            self.sr_state = SR_TURNING
+        else:
+            self.state = ROTATE
         self._arc = _Arc(ref=self.encoders, direction=1 if turn == 3 else -1,
                          theta0=self._cardinal(self.heading),
-                         pwm=min(s.max_pwm, self.config.search_turn_pwm), max_pwm=s.max_pwm)
+                         pwm=min(s.max_pwm, self.config.search_turn_pwm), t0=self.t)
         self._yaw_history = []
         self._ahead_m = self.turn_size_m + self._ahead_after_turn(turn)
         self._straight = None
@@ -743,18 +774,23 @@ class MouseFirmware:
         return counts_per_s * 2 * math.pi / self.geometry.counts_per_wheel_rev
 
     def _approach(self, cap_pwm: float, remaining_rad: float, speed: float,
-                  decel_rad_s2: float) -> float | None:
-        """PWM that brings a wheel to rest ``remaining_rad`` (wheel radians) ahead.
+                  decel_rad_s2: float, end_speed: float = 0.0) -> float | None:
+        """PWM that brings a wheel to rest ``remaining_rad`` (wheel radians) ahead, or
+        down to ``end_speed`` (rad/s) there.
 
-        Tracks the braking curve ``w = sqrt(2 a d)``: feedforward from the motor
-        calibration plus speed feedback, so that the mouse brakes actively instead of
-        coasting on the motors' back-EMF; corrects an overshoot backwards. None once
-        stopped on the mark."""
+        Tracks the braking curve ``w = sqrt(w_end² + 2 a d)``: feedforward from the
+        motor calibration plus speed feedback, so that the mouse brakes actively
+        instead of coasting on the motors' back-EMF; corrects an overshoot backwards.
+        None once stopped on the mark."""
         cfg = self.config
         tolerance = 0.0008 / self.geometry.wheel_radius_m  # 0.8 mm at the tyre
-        if abs(remaining_rad) <= tolerance and abs(speed) < 1.0:
+        if end_speed:
+            allowed = math.sqrt(end_speed ** 2 + 2 * decel_rad_s2 * max(0.0, remaining_rad))
+        elif abs(remaining_rad) <= tolerance and abs(speed) < 1.0:
             return None
-        allowed = math.copysign(math.sqrt(2 * decel_rad_s2 * abs(remaining_rad)), remaining_rad)
+        else:
+            allowed = math.copysign(math.sqrt(2 * decel_rad_s2 * abs(remaining_rad)),
+                                    remaining_rad)
         pwm = (math.copysign(cfg.min_pwm, allowed) + cfg.pwm_per_wheel_rad_s * allowed
                + cfg.speed_kp * (allowed - speed))
         # Brake no harder than brake_pwm below the motor's back-EMF: beyond that the
@@ -793,6 +829,16 @@ class MouseFirmware:
         travelled = self._travelled(s.ref)
         speed = self._wheel_speed(travelled / self.m_per_count)
         base = min(s.max_pwm, cfg.min_pwm + s.accel * (self.t - s.t0))
+        cruising = (self.state == DRIVE and s.max_pwm == cfg.base_pwm
+                    and self.t - s.t0 > 2 * (cfg.base_pwm - cfg.min_pwm) / s.accel)
+        if cruising and s.stop_m is None and s.arc_m is None:
+            # cruising: what wheel speed the base PWM gives, for the proof's time budget
+            self.cruise_wheel_rad_s += 0.01 * (speed - self.cruise_wheel_rad_s)
+        if s.arc_m is not None and s.max_pwm > cfg.search_turn_pwm:
+            # brake to the smooth turn's speed by where it begins
+            turn_speed = (cfg.search_turn_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
+            base = min(base, self._approach(base, (s.arc_m - travelled) / r, speed,
+                                            cfg.decel_mps2 / r, end_speed=turn_speed))
         if s.stop_m is not None:
             approach = self._approach(base, (s.stop_m - travelled) / r, speed,
                                       cfg.decel_mps2 / r)
@@ -840,7 +886,7 @@ class MouseFirmware:
                 self._last_side = (left, right)
                 self._last_side_t = self.t
                 self._wall_steer = self.wall_pid.update(0.0, offset_mm / 1000, max(since, dt))
-                self._lateral = (offset_mm / 1000, self.t)
+                self._lateral = (offset_mm / 1000, self.t, self.cell, mode)
                 if mode == "both" and abs(offset_mm) < 0.02 * self.geometry.cell_m * 1000:
                     # centred between two walls: on average the mouse faces the
                     # corridor, so the encoder heading drifts back to it slowly
@@ -876,8 +922,11 @@ class MouseFirmware:
         if travelled >= profile.length_m and (settled or travelled > 2 * profile.length_m):
             self.heading = (self.heading + (3 if arc.direction > 0 else 1)) % 4
             self._ahead_m += travelled - profile.length_m
-            self._begin_straight(arc.max_pwm, cfg.accel_pwm_per_s, None, rolling_pwm=arc.pwm)
-            return self._drive_straight(readings, dt)
+            self.longest_arc_s = max(self.longest_arc_s, self.t - arc.t0)
+            self._arc = None
+            after, self._after_arc = self._after_arc, None
+            after(arc.pwm)
+            return self._drive_straight(readings, dt) if self._straight else (0, 0)
         curvature = profile.curvature(travelled + speed * self.MOTOR_LAG_S)
         differential = speed / r * curvature * self.geometry.track_m / 2  # wheel rad/s
         counts = 2 * self.counts_per_rad  # count difference per radian

@@ -212,7 +212,7 @@ def test_a_quarter_turn_carries_the_lateral_offset_into_the_next_straight():
     for turn, expected_ahead in ((3, 0.010), (1, -0.010), (2, 0.0)):
         firmware = firmware_for(maze)
         # ranged 10 mm left of the corridor's centre line, just now
-        firmware._lateral = (0.010, firmware.t)
+        firmware._lateral = (0.010, firmware.t, firmware.cell)
         firmware._begin_spin(turn, then=lambda f=firmware: f._begin_straight(70, 600.0, cell))
         firmware._finish_motion()
         straight = firmware._straight
