@@ -319,9 +319,10 @@ class MouseFirmware:
         self._last_front: int | None = None
         self._front_fresh = False
         self._speedrun_runs: list[tuple[int, int]] = []
-        self._lateral: tuple[float, float, Cell] | None = None
-        """The last lateral offset from the side walls (m, + left of the centre line),
-        when it was ranged, and in which cell."""
+        self._lateral: float | None = None
+        """Offset from the corridor's centre line (m, + left): ranged from the side walls,
+        dead-reckoned from the encoders in between; None until ranged since the last turn."""
+        self._lateral_travelled = 0.0
         self._ahead_m = 0.0
         """How far past the cell centre the next straight starts (set by a turn)."""
         self._celebrate_until: float | None = None
@@ -654,6 +655,7 @@ class MouseFirmware:
             self._progress_history = []
         self._straight = _Straight(ref=self.encoders, t0=t0, max_pwm=max_pwm, accel=accel,
                                    stop_m=stop_m, next_cell_m=first_boundary)
+        self._lateral_travelled = 0.0
         self._spin = self._arc = None
         self._enc_target = self._heading_target(0)
         self.enc_pid.reset()
@@ -700,15 +702,35 @@ class MouseFirmware:
         """How far ahead of the cell centre a quarter turn puts the mouse along the new
         corridor, from its last lateral offset: left of the centre line is ahead
         turning left and behind turning right."""
-        lateral, self._lateral = self._lateral, None
-        # only a fresh ranging of this cell's walls: ranged from the cell before, where
-        # the walls end, the sensors see past the posts
-        if turn == 2 or lateral is None or self.t - lateral[1] >= 0.15 or lateral[2] != self.cell:
+        left_of_line, self._lateral = self._lateral, None
+        if turn == 2 or left_of_line is None:
             return 0.0
-        left_of_line = lateral[0]
-        if abs(left_of_line) > 0.2 * self.geometry.cell_m:
-            return 0.0  # more likely a ranging past a post than so far off the line
         return left_of_line if turn == 3 else -left_of_line
+
+    def _range_lateral(self, offset_m: float, mode: str) -> None:
+        """A fresh side ranging of the offset from the centre line. One wall seen near
+        where walls begin or end is often a ranging past a post: far off the estimate,
+        it is ignored; otherwise it is averaged in."""
+        limit = 0.2 * self.geometry.cell_m
+        if abs(offset_m) > limit:
+            return
+        if self._lateral is None or mode == "both":
+            self._lateral = offset_m
+        elif abs(offset_m - self._lateral) < limit / 2:
+            self._lateral += 0.5 * (offset_m - self._lateral)
+
+    def _sensors_clear_of_posts(self, s: _Straight) -> bool:
+        """Are the side sensors well inside a cell? Near a cell boundary, where a wall
+        may begin or end, their beams (25 degrees wide) catch the post's edge."""
+        c = self.geometry.cell_m
+        boundary = s.next_cell_m - self.sense_offset_m  # of the cell ahead, from the start
+        along = (self._travelled(s.ref) + self.geometry.side_sensor_x_m - boundary) % c
+        return 0.15 * c < along < 0.85 * c
+
+    def _dead_reckon_lateral(self, travelled: float) -> None:
+        moved, self._lateral_travelled = travelled - self._lateral_travelled, travelled
+        if self._lateral is not None:
+            self._lateral += moved * math.sin(self.theta - self._cardinal(self.heading))
 
     def _begin_arc(self) -> None:
         """A smooth quarter turn at search speed, from ``radius`` before the cell centre
@@ -827,6 +849,7 @@ class MouseFirmware:
         cfg = self.config
         r = self.geometry.wheel_radius_m
         travelled = self._travelled(s.ref)
+        self._dead_reckon_lateral(travelled)
         speed = self._wheel_speed(travelled / self.m_per_count)
         base = min(s.max_pwm, cfg.min_pwm + s.accel * (self.t - s.t0))
         cruising = (self.state == DRIVE and s.max_pwm == cfg.base_pwm
@@ -886,7 +909,8 @@ class MouseFirmware:
                 self._last_side = (left, right)
                 self._last_side_t = self.t
                 self._wall_steer = self.wall_pid.update(0.0, offset_mm / 1000, max(since, dt))
-                self._lateral = (offset_mm / 1000, self.t, self.cell, mode)
+                if self._sensors_clear_of_posts(s):
+                    self._range_lateral(offset_mm / 1000, mode)
                 if mode == "both" and abs(offset_mm) < 0.02 * self.geometry.cell_m * 1000:
                     # centred between two walls: on average the mouse faces the
                     # corridor, so the encoder heading drifts back to it slowly

@@ -53,10 +53,10 @@ class HalfSizeFirmware:
     turn_pwm: int = 80
     turn_decel_rad_s2: float = 70.0
     accel_pwm_per_s: float = 900.0
-    search_turn_radius_cells: float = 0.0
-    """Stop and turn in place: its smooth turns are half the size at the same wheel
-    speeds, so the heading has to turn twice as fast through the same motor lag, and
-    they end too far off the new centre line for a 90 mm cell."""
+    search_turn_pwm: int = 60
+    """Slower than its search speed: its smooth turns are half the size at the same
+    wheel speeds, so the heading would have to turn twice as fast through the same
+    motor lag."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -211,8 +211,7 @@ def test_a_quarter_turn_carries_the_lateral_offset_into_the_next_straight():
     first_boundary = cell / 2 + FirmwareConfig().sense_offset_cells * cell
     for turn, expected_ahead in ((3, 0.010), (1, -0.010), (2, 0.0)):
         firmware = firmware_for(maze)
-        # ranged 10 mm left of the corridor's centre line, just now
-        firmware._lateral = (0.010, firmware.t, firmware.cell)
+        firmware._lateral = 0.010  # 10 mm left of the corridor's centre line
         firmware._begin_spin(turn, then=lambda f=firmware: f._begin_straight(70, 600.0, cell))
         firmware._finish_motion()
         straight = firmware._straight
@@ -312,3 +311,24 @@ def test_quarter_turns_while_exploring_are_smooth_unless_switched_off(radius_cel
         assert abs(lateral) < 0.006 and abs(yaw) < 4.0  # on the new centre line, heading east
     else:
         assert slowest_in_corner < 0.01  # it stops and turns in place
+
+
+def test_the_lateral_offset_is_dead_reckoned_and_a_ranging_past_a_post_is_ignored():
+    maze = mazegen.generate(3, 5, 5)
+    cell = geometry(maze).cell_m
+    firmware = firmware_for(maze)
+    firmware._range_lateral(0.004, "left")
+    assert firmware._lateral == pytest.approx(0.004)  # the first ranging is taken
+    firmware._range_lateral(0.030, "right")  # one wall, 26 mm off the estimate: a post
+    assert firmware._lateral == pytest.approx(0.004)
+    firmware._range_lateral(0.008, "right")  # close: averaged in
+    assert firmware._lateral == pytest.approx(0.006)
+    firmware._range_lateral(0.020, "both")  # both walls: taken as it is
+    assert firmware._lateral == pytest.approx(0.020)
+    firmware._range_lateral(0.2 * cell + 0.001, "both")  # beyond any real offset
+    assert firmware._lateral == pytest.approx(0.020)
+    # heading 2 degrees left of the corridor for 100 mm: 3.5 mm further left
+    firmware.theta = firmware._cardinal(firmware.heading) + math.radians(2)
+    firmware._lateral_travelled = 0.0
+    firmware._dead_reckon_lateral(0.100)
+    assert firmware._lateral == pytest.approx(0.020 + 0.1 * math.sin(math.radians(2)))
