@@ -274,8 +274,10 @@ class MouseFirmware:
         self._spins_timed = 0
         self.longest_arc_s = 0.0
         """The longest smooth turn so far (s)."""
-        self.cruise_wheel_rad_s = 0.0
-        """Wheel speed measured cruising at the DRIVE base PWM (averaged)."""
+        self.cruise_rad_s_per_pwm = 0.0
+        """Wheel speed per PWM above min_pwm, measured cruising at the DRIVE base PWM
+        (averaged)."""
+        self._cruise_samples = 0
         """The proof leg ended for want of time, not because the path was proven."""
         self.sense_offset_m = config.sense_offset_cells * g.cell_m
         self.turn_size_m = config.search_turn_radius_cells * g.cell_m
@@ -464,25 +466,41 @@ class MouseFirmware:
         if home >= UNREACHABLE or run is None:
             return False  # no known way yet: exploring is the only way on
         per_cell = self.t / self.cell_moves
-        needed = (home + 1) * per_cell * 1.25 + self._speedrun_estimate(run) + 10.0
+        needed = ((home + 1) * per_cell + self._speedrun_estimate(run)) * 1.25 + 10.0
         return self.t + needed > g.contest_time_s
 
     def _speedrun_estimate(self, path: list[Cell]) -> float:
-        """Seconds a speedrun along ``path`` takes, erring long: each cell at the
-        speedrun's cruise speed, and per straight the whole ramp up, the whole braking
-        and the longest turn timed so far (smooth or in place, as the speedrun turns)."""
+        """Seconds a speedrun along ``path`` takes: each straight run accelerating and
+        braking at the speedrun's rates between rest or the turns' speed and its
+        cruise speed, and the longest turn timed so far at each corner (smooth, or in
+        place when the speedrun turns in place). The speeds are the ones measured
+        cruising at the base PWM, scaled to the PWM."""
         cfg, g = self.config, self.geometry
         moves = [next(d for d in range(4) if step(a, d) == b) for a, b in zip(path, path[1:])]
-        straights = 1 + sum(a != b for a, b in zip(moves, moves[1:]))
-        # the cruise speed measured at the base PWM, scaled to the speedrun PWM, or the
-        # motor calibration's (which the mouse exceeds) until it has been measured
-        calibrated = (cfg.base_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
-        per_pwm = max(calibrated, self.cruise_wheel_rad_s) / (cfg.base_pwm - cfg.min_pwm)
-        cruise = (cfg.speedrun_pwm - cfg.min_pwm) * per_pwm * g.wheel_radius_m
-        ramp_s = (cfg.speedrun_pwm - cfg.min_pwm) / cfg.speedrun_accel_pwm_per_s
-        turn_s = self.longest_arc_s if self.arc_profile else self.longest_spin_s
-        per_straight = ramp_s + cruise / cfg.decel_mps2 + turn_s
-        return len(moves) * g.cell_m / cruise + straights * per_straight
+        if not moves:
+            return 0.0
+        runs: list[int] = []  # cells per straight run
+        for before, move in zip([None, *moves], moves):
+            if move == before:
+                runs[-1] += 1
+            else:
+                runs.append(1)
+        per_pwm = (self.cruise_rad_s_per_pwm if self._cruise_samples >= 200 else
+                   1 / cfg.pwm_per_wheel_rad_s) * g.wheel_radius_m  # m/s per PWM
+        cruise = (cfg.speedrun_pwm - cfg.min_pwm) * per_pwm
+        accel = cfg.speedrun_accel_pwm_per_s * per_pwm
+        smooth = self.arc_profile is not None
+        corner = (cfg.search_turn_pwm - cfg.min_pwm) * per_pwm if smooth else 0.0
+        turn_s = self.longest_arc_s if smooth else self.longest_spin_s
+        total = turn_s * (len(runs) - 1) + 0.1 * len(runs)  # corners, and settling
+        if moves[0] != g.start_heading:
+            total += self.longest_spin_s
+        for i, cells in enumerate(runs):
+            first, last = i == 0, i == len(runs) - 1
+            distance = cells * g.cell_m - self.turn_size_m * smooth * ((not first) + (not last))
+            total += _trapezoid_s(distance, 0.0 if first else corner, 0.0 if last else corner,
+                                  cruise, accel, cfg.decel_mps2)
+        return total
 
     def _decide_on_entry(self, travelled: float) -> None:
         """In a new cell while driving: carry straight on, or stop at its centre."""
@@ -856,7 +874,9 @@ class MouseFirmware:
                     and self.t - s.t0 > 2 * (cfg.base_pwm - cfg.min_pwm) / s.accel)
         if cruising and s.stop_m is None and s.arc_m is None:
             # cruising: what wheel speed the base PWM gives, for the proof's time budget
-            self.cruise_wheel_rad_s += 0.01 * (speed - self.cruise_wheel_rad_s)
+            per_pwm = speed / (cfg.base_pwm - cfg.min_pwm)
+            self.cruise_rad_s_per_pwm += 0.01 * (per_pwm - self.cruise_rad_s_per_pwm)
+            self._cruise_samples += 1
         if s.arc_m is not None and s.max_pwm > cfg.search_turn_pwm:
             # brake to the smooth turn's speed by where it begins
             turn_speed = (cfg.search_turn_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
@@ -1001,6 +1021,20 @@ class MouseFirmware:
             planned_path=self.planned_path,
             message=self.message,
         )
+
+
+def _trapezoid_s(distance: float, v0: float, v1: float, v_max: float, accel: float,
+                 decel: float) -> float:
+    """Seconds to drive ``distance`` from speed ``v0`` to ``v1``, accelerating and
+    braking at the given rates, no faster than ``v_max``."""
+    v_max = max(v_max, v0, v1)
+    d_up = (v_max ** 2 - v0 ** 2) / (2 * accel)
+    d_down = (v_max ** 2 - v1 ** 2) / (2 * decel)
+    if d_up + d_down > distance:  # too short to reach v_max: a peak in between
+        v_max = math.sqrt(max(v0 ** 2, v1 ** 2, (2 * accel * decel * distance + decel * v0 ** 2
+                                                  + accel * v1 ** 2) / (accel + decel)))
+        return (v_max - v0) / accel + (v_max - v1) / decel
+    return (v_max - v0) / accel + (v_max - v1) / decel + (distance - d_up - d_down) / v_max
 
 
 def _pwm(value: float) -> int:

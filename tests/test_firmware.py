@@ -332,3 +332,31 @@ def test_the_lateral_offset_is_dead_reckoned_and_a_ranging_past_a_post_is_ignore
     firmware._lateral_travelled = 0.0
     firmware._dead_reckon_lateral(0.100)
     assert firmware._lateral == pytest.approx(0.020 + 0.1 * math.sin(math.radians(2)))
+
+
+def test_the_speedrun_turns_smoothly_and_the_budget_prices_it_long():
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = KinematicMouse(maze)
+    readings = mouse.readings()
+    race_start, estimate, slowest_turning = None, None, math.inf
+    for _ in range(400_000):
+        command = firmware.loop(readings)
+        if firmware.phase == WAIT and mouse.button_until < mouse.t - 1:
+            mouse.button_until = mouse.t + 0.05
+        if firmware.phase == RACE:
+            if race_start is None:
+                race_start = firmware.t
+                path = list(firmware.planned_path)
+                estimate = firmware._speedrun_estimate(path)
+            if firmware.sr_state == "srTurning":
+                slowest_turning = min(slowest_turning, (mouse.w[0] + mouse.w[1]) / 2 * 0.016)
+        if firmware.phase in (DONE, FAILED):
+            break
+        readings = mouse.step(command)
+    assert firmware.phase == DONE and mouse.cell in maze.goals
+    moves = [(b[0] - a[0], b[1] - a[1]) for a, b in zip(path, path[1:])]
+    assert any(a != b for a, b in zip(moves, moves[1:])), "the path has turns"
+    assert slowest_turning > 0.2  # m/s: no stop and spin between the runs
+    took = firmware.t - race_start
+    assert took < estimate < 1.4 * took  # the proof's budget errs a little long
