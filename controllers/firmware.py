@@ -11,7 +11,9 @@ design's order:
 3. Update the PIDs: the wall-centering PID from the side ToF sensors, then the
    encoder PID on the count difference.
 4. Motor control by FSM state: IDLE, DRIVE, ROTATE, SPEEDRUN (with its own
-   srTurning and srDriving).
+   srTurning and srDriving). A turn is in place (spinLeft/spinRight) where the
+   mouse must stop anyway; a quarter turn on the way, exploring or racing, is a
+   smooth one at speed (ROTATE or srTurning while it lasts).
 5. Update the OLED: state, cardinal direction, goal found.
 
 It sees only :class:`~controllers.hal.Readings` and returns a
@@ -181,6 +183,7 @@ class _Spin:
     target_counts: float | None
     """Counts per wheel to turn; None while a celebration spin runs open-ended."""
     max_pwm: int
+    celebration: bool = False
 
 
 class ArcProfile:
@@ -456,7 +459,7 @@ class MouseFirmware:
         """Would the way home and a speedrun still fit in the contest's time after
         exploring one more cell? The way home at the mission's own pace so far (time
         per cell move, turns and celebration included) with a margin, the speedrun by
-        its planned path."""
+        its planned path, and 10 s to spare."""
         if self.cell_moves < 10:
             return False
         g = self.geometry
@@ -466,7 +469,9 @@ class MouseFirmware:
         if home >= UNREACHABLE or run is None:
             return False  # no known way yet: exploring is the only way on
         per_cell = self.t / self.cell_moves
-        needed = ((home + 1) * per_cell + self._speedrun_estimate(run)) * 1.25 + 10.0
+        # the speedrun's estimate errs long already; the pace home may differ from the
+        # pace so far
+        needed = (home + 1) * per_cell * 1.15 + self._speedrun_estimate(run) + 10.0
         return self.t + needed > g.contest_time_s
 
     def _speedrun_estimate(self, path: list[Cell]) -> float:
@@ -564,7 +569,7 @@ class MouseFirmware:
         self._celebrate_until = self.t + self.config.celebration_s
         self._progress_history = []
         self._spin = _Spin(ref=self.encoders, t0=self.t, direction=1, target_counts=None,
-                           max_pwm=self.config.celebration_pwm)
+                           max_pwm=self.config.celebration_pwm, celebration=True)
         self.state = ROTATE
         self._after_stop = [self._decide_at_centre]
 
@@ -852,7 +857,7 @@ class MouseFirmware:
 
     def _finish_motion(self) -> None:
         spin = self._spin
-        if spin is not None and spin.target_counts is not None:
+        if spin is not None and not spin.celebration:
             took = self.t - spin.t0
             self.longest_spin_s = max(took, self.longest_spin_s) if self._spins_timed else took
             self._spins_timed += 1
