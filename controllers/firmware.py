@@ -167,8 +167,8 @@ class _Straight:
     next_cell_m: float
     """Distance at which the next cell boundary (plus the sense offset) is crossed."""
     front_ranging: tuple[int, float] | None = None
-    """The last fresh front reading (mm) on this straight, and the distance travelled
-    when it was taken."""
+    """The last fresh front reading (mm) on this straight in the range trusted to place
+    a stop, and the distance travelled when it was taken."""
     arc_m: float | None = None
     """Distance at which a smooth quarter turn (``arc_turn``) takes over from the straight."""
     arc_turn: int = 0
@@ -380,7 +380,8 @@ class MouseFirmware:
         s = self._straight
         travelled = self._travelled(s.ref)
         front = readings.tof_mm.get("front")
-        if self._front_fresh and front is not None:
+        low, high = self._front_window_mm()
+        if self._front_fresh and front is not None and low < front < high:
             s.front_ranging = (front, travelled)
         if self.state == DRIVE and (s.stop_m is not None or s.arc_m is not None):
             self._front_correction()
@@ -782,14 +783,17 @@ class MouseFirmware:
         if s.front_ranging is None or self.walls.wall(self.cell, self.heading) is not True:
             return
         front, travelled_then = s.front_ranging
-        cell_mm = self.geometry.cell_m * 1000
+        centre_m = travelled_then + (front - self.front_at_centre_mm) / 1000
+        if s.arc_m is not None:
+            s.arc_m = centre_m - self.turn_size_m
+        else:
+            s.stop_m = centre_m
+
+    def _front_window_mm(self) -> tuple[float, float]:
+        """Front readings trusted to place a stop: above the VL53L0X's unreliable range,
+        and of the wall of this cell or the next."""
         low = max(self.front_at_centre_mm + 10, self.config.front_reliable_mm)
-        if low < front < self.front_at_centre_mm + cell_mm * 0.6:
-            centre_m = travelled_then + (front - self.front_at_centre_mm) / 1000
-            if s.arc_m is not None:
-                s.arc_m = centre_m - self.turn_size_m
-            else:
-                s.stop_m = centre_m
+        return low, self.front_at_centre_mm + self.geometry.cell_m * 600
 
     def _motors(self, readings: Readings, dt: float) -> tuple[int, int]:
         if self.state == IDLE:
