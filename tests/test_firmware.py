@@ -360,3 +360,22 @@ def test_the_speedrun_turns_smoothly_and_the_budget_prices_it_long():
     assert slowest_turning > 0.2  # m/s: no stop and spin between the runs
     took = firmware.t - race_start
     assert took < estimate < 1.4 * took  # the proof's budget errs a little long
+
+
+def test_a_stop_is_placed_by_the_last_trusted_front_ranging():
+    """Ranged from inside the trusted window, then from too close: the stop still comes
+    from the trusted ranging and where the mouse was when it was taken."""
+    maze = mazegen.generate(3, 5, 5)
+    firmware = firmware_for(maze)
+    firmware._begin_straight(70, 600.0, 1.0)
+    straight = firmware._straight
+    low, high = firmware._front_window_mm()
+    firmware.walls.set_wall(firmware.cell, firmware.heading, True)
+    for front, counts in ((int(low) + 15, 100), (int(low) - 10, 130)):
+        firmware.encoders = (counts, counts)
+        firmware._front_fresh = True
+        firmware._track_cells(Readings(t_ms=0, tof_mm={"front": front}, encoders=(counts, counts)))
+    travelled_then = 100 * firmware.m_per_count
+    expected = travelled_then + (int(low) + 15 - firmware.front_at_centre_mm) / 1000
+    assert straight.front_ranging == (int(low) + 15, pytest.approx(travelled_then))
+    assert straight.stop_m == pytest.approx(expected)
