@@ -328,6 +328,8 @@ class MouseFirmware:
         """Offset from the corridor's centre line (m, + left): ranged from the side walls,
         dead-reckoned from the encoders in between; None until ranged since the last turn."""
         self._lateral_travelled = 0.0
+        self._lateral_unranged_m = 0.0
+        """How far the mouse has driven since the lateral offset was last ranged."""
         self._ahead_m = 0.0
         """How far past the cell centre the next straight starts (set by a turn)."""
         self._celebrate_until: float | None = None
@@ -729,19 +731,25 @@ class MouseFirmware:
         left_of_line, self._lateral = self._lateral, None
         if turn == 2 or left_of_line is None:
             return 0.0
+        limit = 0.2 * self.geometry.cell_m
+        left_of_line = max(-limit, min(limit, left_of_line))
         return left_of_line if turn == 3 else -left_of_line
 
     def _range_lateral(self, offset_m: float, mode: str) -> None:
         """A fresh side ranging of the offset from the centre line. One wall seen near
-        where walls begin or end is often a ranging past a post: far off the estimate,
-        it is ignored; otherwise it is averaged in."""
+        where walls begin or end is often a ranging past a post: far off the estimate
+        (or, with no estimate, far off the line), it is ignored; otherwise it is
+        averaged in. Both walls seen is taken as it is."""
         limit = 0.2 * self.geometry.cell_m
         if abs(offset_m) > limit:
             return
-        if self._lateral is None or mode == "both":
+        if mode == "both" or (self._lateral is None and abs(offset_m) < limit / 2):
             self._lateral = offset_m
-        elif abs(offset_m - self._lateral) < limit / 2:
+        elif self._lateral is not None and abs(offset_m - self._lateral) < limit / 2:
             self._lateral += 0.5 * (offset_m - self._lateral)
+        else:
+            return
+        self._lateral_unranged_m = 0.0
 
     def _sensors_clear_of_posts(self, s: _Straight) -> bool:
         """Are the side sensors well inside a cell? Near a cell boundary, where a wall
@@ -753,8 +761,14 @@ class MouseFirmware:
 
     def _dead_reckon_lateral(self, travelled: float) -> None:
         moved, self._lateral_travelled = travelled - self._lateral_travelled, travelled
-        if self._lateral is not None:
-            self._lateral += moved * math.sin(self.theta - self._cardinal(self.heading))
+        if self._lateral is None:
+            return
+        self._lateral += moved * math.sin(self.theta - self._cardinal(self.heading))
+        # a degree of heading error is 3 mm per cell: beyond two cells, the estimate
+        # is worth less than none
+        self._lateral_unranged_m += moved
+        if self._lateral_unranged_m > 2 * self.geometry.cell_m:
+            self._lateral = None
 
     def _begin_arc(self) -> None:
         """A smooth quarter turn at search speed, from ``radius`` before the cell centre

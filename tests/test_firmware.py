@@ -317,8 +317,10 @@ def test_the_lateral_offset_is_dead_reckoned_and_a_ranging_past_a_post_is_ignore
     maze = mazegen.generate(3, 5, 5)
     cell = geometry(maze).cell_m
     firmware = firmware_for(maze)
+    firmware._range_lateral(0.030, "left")  # one wall, far off the line: a post
+    assert firmware._lateral is None
     firmware._range_lateral(0.004, "left")
-    assert firmware._lateral == pytest.approx(0.004)  # the first ranging is taken
+    assert firmware._lateral == pytest.approx(0.004)  # the first plausible ranging
     firmware._range_lateral(0.030, "right")  # one wall, 26 mm off the estimate: a post
     assert firmware._lateral == pytest.approx(0.004)
     firmware._range_lateral(0.008, "right")  # close: averaged in
@@ -332,6 +334,9 @@ def test_the_lateral_offset_is_dead_reckoned_and_a_ranging_past_a_post_is_ignore
     firmware._lateral_travelled = 0.0
     firmware._dead_reckon_lateral(0.100)
     assert firmware._lateral == pytest.approx(0.020 + 0.1 * math.sin(math.radians(2)))
+    # two cells on without a ranging, the estimate is dropped
+    firmware._dead_reckon_lateral(0.100 + 2 * cell)
+    assert firmware._lateral is None
 
 
 def test_the_speedrun_turns_smoothly_and_the_budget_prices_it_long():
