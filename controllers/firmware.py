@@ -120,9 +120,9 @@ class FirmwareConfig:
     front_reliable_mm: int = 40
     """Closest front reading trusted to correct a stop: the VL53L0X scatters below ~30 mm."""
     search_turn_radius_cells: float = 0.30
-    """Size (in cells) of the smooth quarter turns while exploring and returning: each
-    starts this far before the cell centre and ends this far past it; 0 stops at the
-    centre and turns in place instead. The curvature eases in and out, so the
+    """Size (in cells) of the smooth quarter turns (exploring, returning and racing):
+    each starts this far before the cell centre and ends this far past it; 0 stops at
+    the centre and turns in place instead. The curvature eases in and out, so the
     tightest radius is about 0.8 of this. The turn must start after the sense point;
     a smaller turn keeps the inner wheel further from the corner post."""
     search_turn_pwm: int = 70
@@ -272,6 +272,7 @@ class MouseFirmware:
         self.flood: list[list[int]] | None = None
         self.cell_moves = 0
         self.proof_given_up = False
+        """The proof leg ended for want of time, not because the path was proven."""
         self.longest_spin_s = 1.0
         """The longest in-place turn so far (s); a guess until the first one is timed."""
         self._spins_timed = 0
@@ -281,7 +282,6 @@ class MouseFirmware:
         """Wheel speed per PWM above min_pwm, measured cruising at the DRIVE base PWM
         (averaged)."""
         self._cruise_samples = 0
-        """The proof leg ended for want of time, not because the path was proven."""
         self.sense_offset_m = config.sense_offset_cells * g.cell_m
         self.turn_size_m = config.search_turn_radius_cells * g.cell_m
         self.arc_profile = ArcProfile(self.turn_size_m) if self.turn_size_m else None
@@ -312,6 +312,7 @@ class MouseFirmware:
         self._progress_history: list[tuple[float, float]] = []
         self._spin: _Spin | None = None
         self._arc: _Arc | None = None
+        self._yaw_history: list[tuple[float, float]] = []
         self._after_arc = None
         """What follows the smooth turn: given its PWM, begins the next straight."""
         self._after_stop: list = []
@@ -771,8 +772,8 @@ class MouseFirmware:
             self._lateral = None
 
     def _begin_arc(self) -> None:
-        """A smooth quarter turn at search speed, from ``radius`` before the cell centre
-        on the old centre line to ``radius`` past it on the new one."""
+        """A smooth quarter turn at speed, from ``turn_size_m`` before the cell centre on
+        the old centre line to as far past it on the new one."""
         s = self._straight
         turn = s.arc_turn
         if self.state == SPEEDRUN:
@@ -1053,11 +1054,12 @@ def _trapezoid_s(distance: float, v0: float, v1: float, v_max: float, accel: flo
     v_max = max(v_max, v0, v1)
     d_up = (v_max ** 2 - v0 ** 2) / (2 * accel)
     d_down = (v_max ** 2 - v1 ** 2) / (2 * decel)
-    if d_up + d_down > distance:  # too short to reach v_max: a peak in between
+    cruise_s = (distance - d_up - d_down) / v_max
+    if cruise_s < 0:  # too short to reach v_max: a peak in between
         v_max = math.sqrt(max(v0 ** 2, v1 ** 2, (2 * accel * decel * distance + decel * v0 ** 2
                                                   + accel * v1 ** 2) / (accel + decel)))
-        return (v_max - v0) / accel + (v_max - v1) / decel
-    return (v_max - v0) / accel + (v_max - v1) / decel + (distance - d_up - d_down) / v_max
+        cruise_s = 0.0
+    return (v_max - v0) / accel + (v_max - v1) / decel + cruise_s
 
 
 def _pwm(value: float) -> int:

@@ -384,3 +384,21 @@ def test_a_stop_is_placed_by_the_last_trusted_front_ranging():
     expected = travelled_then + (int(low) + 15 - firmware.front_at_centre_mm) / 1000
     assert straight.front_ranging == (int(low) + 15, pytest.approx(travelled_then))
     assert straight.stop_m == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("distance", [0.05, 1.0])
+def test_the_trapezoid_time_matches_a_stepped_drive(distance):
+    from controllers.firmware import _trapezoid_s
+
+    v0, v1, v_max, accel, decel = 0.3, 0.2, 0.8, 3.0, 1.5
+    # drive it in small time steps: accelerate, cruise, brake just in time for v1
+    x, v, t, dt = 0.0, v0, 0.0, 1e-5
+    while x < distance:
+        braking_distance = (v * v - v1 * v1) / (2 * decel)
+        if distance - x <= braking_distance:
+            v = max(v1, v - decel * dt)
+        else:
+            v = min(v_max, v + accel * dt)
+        x += v * dt
+        t += dt
+    assert _trapezoid_s(distance, v0, v1, v_max, accel, decel) == pytest.approx(t, rel=2e-3)
