@@ -28,8 +28,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from mousesim import mazegen  # noqa: E402
 from mousesim import maze as mazes  # noqa: E402
+from mousesim import mazegen  # noqa: E402
 from mousesim.batch import TIMING_FIELDS  # noqa: E402
 
 MAZES = ROOT.parent / "shared" / "mazes"
@@ -81,10 +81,10 @@ class _CommandHash:
     def __init__(self):
         self.digest = hashlib.sha256()
 
-    def start(self, sim, firmware) -> None:
+    def start(self, sim, telemetry) -> None:
         pass
 
-    def step(self, sim, firmware, readings, command) -> None:
+    def step(self, sim, telemetry, readings, command) -> None:
         self.digest.update(repr((command.pwm_left, command.pwm_right, command.oled)).encode())
 
     def finish(self, report) -> None:

@@ -55,24 +55,66 @@ class Command:
                 raise ValueError(f"{name} must be an int in -255..255, not {value!r}")
 
 
+IDLE, DRIVE, ROTATE, SPEEDRUN = "IDLE", "DRIVE", "ROTATE", "SPEEDRUN"
+"""The FSM's states, as the design names them."""
+SR_TURNING, SR_DRIVING = "srTurning", "srDriving"
+"""SPEEDRUN's sub-states."""
+EXPLORE, CELEBRATE, RETURN, WAIT, RACE, DONE, FAILED = (
+    "explore", "celebrate", "return", "wait", "speedrun", "done", "failed")
+"""The mission's phases, as the firmware sees its own progress."""
+PHASES = (EXPLORE, CELEBRATE, RETURN, WAIT, RACE, DONE, FAILED)
+SEARCH_PHASES = (EXPLORE, CELEBRATE, RETURN)
+"""The phases of the search run, before the mouse waits at the start."""
+UNREACHABLE = 1 << 20
+"""The flood value of a cell with no route to the targets."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class Telemetry:
-    """A read-only snapshot of the firmware's state, for recording only."""
+    """A read-only snapshot of the firmware's state, for observers (runner, recorder).
 
-    state: str = "IDLE"
+    The snapshots inside (walls, visited cells, flood, path, turn log) are immutable
+    and shared between snapshots until they change, so that an observer can tell a
+    change by identity."""
+
+    state: str = IDLE
     sub_state: str = ""
+    """srTurning or srDriving in SPEEDRUN, else empty."""
+    phase: str = EXPLORE
+    """One of PHASES."""
     heading: str = "N"
+    """The cardinal direction the firmware believes it faces (N, E, S, W)."""
     cell: tuple[int, int] = (0, 0)
+    """The cell the firmware believes it is in."""
+    heading_rad: float = 0.0
+    """Heading from the encoders (rad, anticlockwise from the start heading)."""
+    lateral_m: float | None = None
+    """Believed offset from the corridor's centre line (m, + left); None when unknown."""
     goal_found: bool = False
-    phase: str = ""
     walls: Any = None
-    """Believed walls: ``(horizontal, vertical, known_h, known_v)`` boolean arrays."""
+    """Believed walls ``(horizontal, vertical)``: ``horizontal[y][x]`` the wall south of
+    cell (x, y), ``vertical[x][y]`` the wall west of it; True wall, False open, None
+    unknown."""
+    visited: frozenset[tuple[int, int]] = frozenset()
+    """Cells whose walls the firmware has logged."""
     flood: Any = None
-    """Flood distance per cell (``flood[x][y]``), as the firmware last computed it."""
+    """Flood distance per cell (``flood[x][y]``, UNREACHABLE where there is no route),
+    as the firmware last computed it for a decision; None before the first."""
     pid: dict[str, dict[str, float]] = field(default_factory=dict)
     """Per PID (``wall``, ``encoder``): error, p, i, d, output."""
     planned_path: tuple[tuple[int, int], ...] = ()
+    """The speedrun's path (cells from the start), once planned."""
+    strategy: str = ""
+    leg: int = 0
+    """Index of the strategy's leg under way (the number of legs once all are done)."""
+    proof_given_up: bool = False
+    """The proof leg ended for want of time, not because the path was proven."""
+    turn_log: tuple[tuple[tuple[int, int], str], ...] = ()
+    """The turns decided while exploring and returning: (cell, right/around/left)."""
     message: str = ""
+    """The firmware's last word (NO PATH, LOST, press SW41, speedrun done)."""
+    oled: tuple[str, ...] = ()
+    """The OLED's lines as of the last loop."""
 
 
 class Firmware(Protocol):

@@ -46,14 +46,6 @@ def legs(name: str) -> tuple[Leg, ...]:
         raise ValueError(f"unknown strategy {name!r}; valid: {', '.join(STRATEGIES)}") from None
 
 
-def path_costs(walls: WallMap, start: Cell, goals: Iterable[Cell]) -> tuple[int, int]:
-    """Optimistic and pessimistic cell moves from the start to the goal."""
-    goals = list(goals)
-    optimistic = walls.flood(goals, True)[start[0]][start[1]]
-    pessimistic = walls.flood(goals, False)[start[0]][start[1]]
-    return optimistic, pessimistic
-
-
 def unproven_cells(walls: WallMap, start: Cell, goals: Iterable[Cell]) -> set[Cell]:
     """Cells with an unknown wall on some optimistic shortest start-goal route.
 

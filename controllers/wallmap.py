@@ -13,12 +13,13 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Iterable
 
+from .hal import UNREACHABLE
+
 Cell = tuple[int, int]
 
 NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3
 DELTAS: tuple[Cell, ...] = ((0, 1), (1, 0), (0, -1), (-1, 0))
 HEADING_NAMES = "NESW"
-UNREACHABLE = 1 << 20
 
 
 class WallMap:
@@ -33,6 +34,11 @@ class WallMap:
         self.vertical: list[list[bool | None]] = [
             [True if x in (0, width) else None for _ in range(height)] for x in range(width + 1)]
         self.visited: set[Cell] = set()
+        self._revision = 0
+        """Counts changes, so that snapshots are made again only after one."""
+        self._snapshot: tuple | None = None
+        self._snapshot_revision = -1
+        self._visited_snapshot: frozenset[Cell] = frozenset()
 
     def contains(self, cell: Cell) -> bool:
         return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
@@ -55,8 +61,15 @@ class WallMap:
     def set_wall(self, cell: Cell, d: int, present: bool) -> None:
         row, i = self._slot(cell, d)
         # the boundary is closed by the rules, whatever a sensor said
-        if self.contains(step(cell, d)):
+        if self.contains(step(cell, d)) and row[i] != present:
             row[i] = present
+            self._revision += 1
+
+    def visit(self, cell: Cell) -> None:
+        """The walls of ``cell`` have been logged."""
+        if cell not in self.visited:
+            self.visited.add(cell)
+            self._visited_snapshot = frozenset(self.visited)
 
     def is_open(self, cell: Cell, d: int, optimistic: bool) -> bool:
         state = self.wall(cell, d)
@@ -115,10 +128,36 @@ class WallMap:
         return cells
 
     def snapshot(self) -> tuple:
-        """Walls as tuples: (horizontal, vertical), None for unknown."""
-        return (tuple(tuple(r) for r in self.horizontal), tuple(tuple(c) for c in self.vertical))
+        """Walls as tuples: (horizontal, vertical), None for unknown. The same object
+        until a wall changes."""
+        if self._snapshot_revision != self._revision:
+            self._snapshot = (tuple(tuple(r) for r in self.horizontal),
+                              tuple(tuple(c) for c in self.vertical))
+            self._snapshot_revision = self._revision
+        return self._snapshot
+
+    def visited_snapshot(self) -> frozenset[Cell]:
+        """The visited cells, the same object until one is added."""
+        return self._visited_snapshot
 
 
 def step(cell: Cell, d: int) -> Cell:
     return (cell[0] + DELTAS[d][0], cell[1] + DELTAS[d][1])
+
+
+def direction(a: Cell, b: Cell) -> int:
+    """The direction from cell ``a`` to its neighbour ``b``."""
+    return next(d for d in range(4) if step(a, d) == b)
+
+
+def straight_runs(path: list[Cell]) -> list[tuple[int, int]]:
+    """A path of neighbouring cells as its straight runs: (direction, cells moved)."""
+    runs: list[tuple[int, int]] = []
+    for a, b in zip(path, path[1:]):
+        d = direction(a, b)
+        if runs and runs[-1][0] == d:
+            runs[-1] = (d, runs[-1][1] + 1)
+        else:
+            runs.append((d, 1))
+    return runs
 

@@ -237,11 +237,11 @@ def cmd_batch(args) -> int:
         raise UsageError(f"--jobs must be 1 or more, not {args.jobs}")
     config = _with_time_limit(load_config(args.config), args.time_limit)
     check_writable(args.json, args.csv)
-    from controllers.strategies import legs
+    from controllers.config import FirmwareConfig
 
     if args.strategy:
         try:
-            legs(args.strategy)
+            FirmwareConfig(strategy=args.strategy)
         except ValueError as error:
             raise UsageError(str(error)) from None
     bar = tqdm(total=len(files), unit="maze", disable=None)

@@ -29,7 +29,6 @@ environment made with ``cheat=True``, for evaluation, never as an observation.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import dm_env
@@ -139,9 +138,7 @@ class MouseEnv(dm_env.Environment):
         return self._sim
 
     def _cell(self) -> tuple[int, int]:
-        x, y = self._sim.position()
-        c = self._sim.scale.cell
-        return (math.floor(x / c), math.floor(y / c))
+        return self._sim.cell_at(*self._sim.position())
 
     def _command(self, action) -> Command:
         a = np.asarray(action, dtype=np.float64)

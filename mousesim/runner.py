@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-from controllers import firmware as fw
-from controllers.firmware import FirmwareConfig, Geometry, MouseFirmware
+from controllers.config import ROLLING_RADIUS_FACTOR, FirmwareConfig, Geometry, HalfSizeFirmware
+from controllers.firmware import MouseFirmware
+from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Telemetry
 
 from .maze import Maze
 from .sim import PhysicsWarning, SimConfig, Simulator
@@ -36,27 +37,6 @@ class RunConfig:
             raise ValueError(f"time_limit_s must be positive, not {self.time_limit_s}")
         if self.button_delay_s < 0:
             raise ValueError("button_delay_s must be 0 or more")
-
-
-@dataclass(frozen=True, kw_only=True)
-class HalfSizeFirmware:
-    """The half-size mouse's own speeds, in place of these [firmware] fields.
-
-    Its wheels are half the size on gearmotors of the same speed, so a PWM that
-    drives the classic mouse through a 180 mm cell drives it through a 90 mm cell
-    in the same time: at the classic PWMs, proving a 32x32 path takes longer than
-    the contest's 10 minutes. [firmware] sets every other parameter for both mice.
-    """
-
-    base_pwm: int = 100
-    speedrun_pwm: int = 120
-    turn_pwm: int = 80
-    turn_decel_rad_s2: float = 70.0
-    accel_pwm_per_s: float = 900.0
-    search_turn_pwm: int = 60
-    """Slower than its search speed: its smooth turns are half the size at the same
-    wheel speeds, so the heading would have to turn twice as fast through the same
-    motor lag."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,20 +77,14 @@ def load_config(path: str | Path | None) -> MissionConfig:
 
 
 class Observer(Protocol):
-    """Something that watches a run (the recorder): called after every control period."""
+    """Something that watches a run (the recorder): called after every control period
+    with the firmware's telemetry of that period."""
 
-    def start(self, sim: Simulator, firmware: MouseFirmware) -> None: ...
+    def start(self, sim: Simulator, telemetry: Telemetry) -> None: ...
 
-    def step(self, sim: Simulator, firmware: MouseFirmware, readings, command) -> None: ...
+    def step(self, sim: Simulator, telemetry: Telemetry, readings, command) -> None: ...
 
     def finish(self, report: dict) -> None: ...
-
-
-# Rolling radius / tyre radius of each mouse, as a builder calibrates it: drive a
-# measured straight (or spin ten turns) and compare with the encoders. The loaded
-# tyre creeps by a fixed ~0.09 mm of radius, so the small wheel loses twice the share.
-# tests/test_calibration.py measures both figures again on the model.
-ROLLING_RADIUS_FACTOR = {"classic": 0.9946, "halfsize": 0.9892}
 
 
 def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> Geometry:
@@ -164,7 +138,9 @@ class Mission:
         geometry = geometry_for(self.sim, maze, config.run.time_limit_s)
         self.firmware = MouseFirmware(dataclasses.replace(
             config.firmware_for(self.sim.scale.name), geometry=geometry))
-        self.phase = "explore"
+        self.phase = EXPLORE
+        """The mission's phase as the runner sees it (the firmware's PHASES)."""
+        self.telemetry = self.firmware.telemetry()
         self.failure: str | None = None
         self.interrupted = False
         self._explore_end_s: float | None = None
@@ -190,11 +166,10 @@ class Mission:
         wall_start = time.perf_counter()
         truth = sim.truth()
         cell, position = truth.cell, (truth.x, truth.y)
-        c = sim.scale.cell
         self._visited.add(cell)
         readings = sim.readings()
         if self.observer:
-            self.observer.start(sim, firmware)
+            self.observer.start(sim, self.telemetry)
         next_progress = 0.0
         try:
             while True:
@@ -202,24 +177,25 @@ class Mission:
                     command = firmware.loop(readings)
                 except Exception as error:  # a firmware bug: a failed run, not a traceback
                     self.failure = f"firmware error: {type(error).__name__}: {error}"
-                    self.phase = "failed"
+                    self.phase = FAILED
                     break
                 readings = sim.step(command)
                 x, y = sim.position()
                 self._distance += math.hypot(x - position[0], y - position[1])
                 position = (x, y)
-                here = (math.floor(x / c), math.floor(y / c))
+                here = sim.cell_at(x, y)
                 if here != cell:
                     cell = here
                     self._on_cell(cell)
-                self._on_phase(firmware.phase, sim)
+                telemetry = self.telemetry = firmware.telemetry()
+                self._on_phase(telemetry, sim)
                 if self.observer:
-                    self.observer.step(sim, firmware, readings, command)
+                    self.observer.step(sim, telemetry, readings, command)
                 now = sim.time_s
                 if progress is not None and now >= next_progress:
                     progress(self.phase, now)
                     next_progress = now + 1.0
-                if self.phase in ("done", "failed"):
+                if self.phase in (DONE, FAILED):
                     break
                 if now >= limit - 1e-9:
                     self.failure = f"time limit of {limit:g} s reached during the {self.phase}"
@@ -238,51 +214,50 @@ class Mission:
         return report
 
     def _on_cell(self, cell) -> None:
-        if self.phase in ("explore", "celebrate", "return"):
+        if self.phase in SEARCH_PHASES:
             self._steps += 1
             self._visited.add(cell)
-        elif self.phase == "speedrun":
+        elif self.phase == RACE:
             self._speedrun_path.append(cell)
             if cell in self.maze.goals and not self._reached_goal:
                 self._reached_goal = True
                 self._speedrun_end_s = self.sim.time_s
 
-    def _on_phase(self, phase: str, sim: Simulator) -> None:
+    def _on_phase(self, telemetry: Telemetry, sim: Simulator) -> None:
         now = sim.time_s
-        if phase == fw.FAILED:
-            message = self.firmware.message or "failed"
+        phase = telemetry.phase
+        if phase == FAILED:
+            message = telemetry.message or "failed"
             self.failure = f"firmware: {message} (during the {self.phase})"
-            self.phase = "failed"
+            self.phase = FAILED
             return
-        if self.phase in ("explore", "celebrate", "return"):
-            if phase == fw.WAIT:
-                self.phase = "wait"
+        if self.phase in SEARCH_PHASES:
+            if phase == WAIT:
+                self.phase = WAIT
                 self._explore_end_s = now
                 self._explore_distance = self._distance
                 self._wait_since = now
             else:
                 self.phase = phase
-        elif self.phase == "wait":
+        elif self.phase == WAIT:
             if now - self._wait_since >= self.config.run.button_delay_s:
                 self.sim.press_button()
-            if phase == fw.RACE:
-                self.phase = "speedrun"
+            if phase == RACE:
+                self.phase = RACE
                 self._speedrun_start_s = now
                 self._speedrun_path = [sim.truth().cell]
-        elif self.phase == "speedrun":
+        elif self.phase == RACE:
             self._max_speed = max(self._max_speed, sim.truth().speed)
-            if phase == fw.DONE:
-                self.phase = "done"
+            if phase == DONE:
+                self.phase = DONE
                 if not self._reached_goal:
                     self.failure = "the speedrun ended outside the goal"
 
     def report(self) -> dict:
-        sim, firmware = self.sim, self.firmware
+        sim, telemetry = self.sim, self.telemetry
         t = sim.time_s
         explore_end = self._explore_end_s if self._explore_end_s is not None else t
-        telemetry = firmware.telemetry()
-        believed = telemetry.walls
-        success = (self.failure is None and self.phase == "done" and firmware.goal_reached
+        success = (self.failure is None and self.phase == DONE and telemetry.goal_found
                    and self._reached_goal)
         speedrun_time = None
         if self._speedrun_start_s is not None and self._speedrun_end_s is not None:
@@ -291,7 +266,7 @@ class Mission:
         return {
             "maze": self.maze.name,
             "size": [self.maze.width, self.maze.height],
-            "strategy": firmware.config.strategy,
+            "strategy": telemetry.strategy,
             "seed": self.seed,
             "success": success,
             "failure": None if success else (self.failure or f"stopped during the {self.phase}"),
@@ -311,8 +286,8 @@ class Mission:
                 "max_speed_mps": round(self._max_speed, 4),
             },
             # proven: the contest's time ran short and the mouse went home unproven
-            "proof_given_up": firmware.proof_given_up,
-            "wall_map_errors": wall_map_errors(believed, self.maze, firmware.walls.visited),
+            "proof_given_up": telemetry.proof_given_up,
+            "wall_map_errors": wall_map_errors(telemetry.walls, self.maze, telemetry.visited),
             "sim_time_s": round(t, 4),
             "wall_time_s": round(wall_time, 3),
             "real_time_factor": round(t / wall_time, 3) if wall_time > 0 else None,

@@ -359,6 +359,11 @@ class Simulator:
         q = self.data.qpos
         return (float(q[self._root_qpos]), float(q[self._root_qpos + 1]))
 
+    def cell_at(self, x: float, y: float) -> tuple[int, int]:
+        """The maze cell (x, y) metres lie in."""
+        c = self.scale.cell
+        return (math.floor(x / c), math.floor(y / c))
+
     def truth(self) -> GroundTruth:
         q = self.data.qpos[self._root_qpos:self._root_qpos + 7]
         v = self.data.qvel[self._root_dof:self._root_dof + 6]
@@ -366,11 +371,10 @@ class Simulator:
         yaw = 2 * math.atan2(z, w)
         yaw = math.atan2(math.sin(yaw), math.cos(yaw))
         speed = v[0] * math.cos(yaw) + v[1] * math.sin(yaw)
-        c = self.scale.cell
         return GroundTruth(
             t_s=self.time_s, x=float(q[0]), y=float(q[1]), yaw=yaw, speed=float(speed),
             yaw_rate=float(v[5]),
-            cell=(math.floor(q[0] / c), math.floor(q[1] / c)),
+            cell=self.cell_at(q[0], q[1]),
             wheel_speed=(float(self.data.qvel[self._wheel_dof[0]]),
                          float(self.data.qvel[self._wheel_dof[1]])),
         )

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import optuna
 
-from controllers.firmware import FirmwareConfig
+from controllers.config import FirmwareConfig
 
 from . import maze as mazes
 from .runner import Mission, MissionConfig

@@ -11,8 +11,8 @@ import math
 import pytest
 from helpers import encoder_distance, open_maze
 
+from controllers.config import ROLLING_RADIUS_FACTOR
 from controllers.hal import Command
-from mousesim.runner import ROLLING_RADIUS_FACTOR
 from mousesim.sim import Simulator
 
 SIZES = {"classic": 16, "halfsize": 32}

@@ -1,11 +1,9 @@
 """Pure unit tests: the PID, the wall map's floodfill and the strategies."""
 
-import math
-
 import pytest
 
 from controllers.pid import PID
-from controllers.strategies import path_costs, unproven_cells
+from controllers.strategies import unproven_cells
 from controllers.wallmap import EAST, NORTH, SOUTH, UNREACHABLE, WEST, WallMap
 from mousesim import mazegen
 from mousesim.maze import Maze
@@ -150,7 +148,8 @@ def test_path_is_shortest_and_prefers_fewer_turns():
 def test_proof_is_done_when_costs_agree():
     maze = mazegen.generate(6)
     walls = believe_all(maze)
-    optimistic, pessimistic = path_costs(walls, maze.start, maze.goals)
+    optimistic = walls.flood(maze.goals, True)[maze.start[0]][maze.start[1]]
+    pessimistic = walls.flood(maze.goals, False)[maze.start[0]][maze.start[1]]
     assert optimistic == pessimistic == maze.shortest_path_length()
     assert unproven_cells(walls, maze.start, maze.goals) == set()
 
@@ -163,4 +162,6 @@ def test_unproven_cells_lie_on_optimistic_shortest_routes():
     walls2 = WallMap(5, 1)
     cells = unproven_cells(walls2, (0, 0), [(4, 0)])
     assert cells == {(x, 0) for x in range(5)}
-    assert math.isfinite(path_costs(walls2, (0, 0), [(4, 0)])[0])
+    # an unknown 5x1 corridor: four moves optimistic, no route pessimistic
+    assert walls2.flood([(4, 0)], True)[0][0] == 4
+    assert walls2.flood([(4, 0)], False)[0][0] == UNREACHABLE

@@ -3,13 +3,13 @@
 import math
 import unittest
 
-import dm_env
 import numpy as np
 import pytest
 from dm_env import test_utils
 from helpers import open_maze
 
-from controllers.firmware import FirmwareConfig, MouseFirmware
+from controllers.config import FirmwareConfig
+from controllers.firmware import MouseFirmware
 from controllers.wallmap import step as step_to
 from mousesim import mazegen
 from mousesim.env import MouseEnv, goal_quickly_reward
@@ -108,7 +108,9 @@ def test_the_firmware_drives_the_env_to_the_goal():
     assert step.discount == 0.0  # terminated: it reached the goal
     assert env.truth().cell in SMALL.goals and env.touches == 0
     # the firmware counts a cell entered a little past its edge: it is entering the goal
-    assert firmware.cell in SMALL.goals or step_to(firmware.cell, firmware.heading) in SMALL.goals
+    t = firmware.telemetry()
+    heading = "NESW".index(t.heading)
+    assert t.cell in SMALL.goals or step_to(t.cell, heading) in SMALL.goals
 
 
 def test_gymnasium_adapter():
@@ -126,4 +128,3 @@ def test_gymnasium_adapter():
     a, _ = env.reset(seed=4)
     b, _ = env.reset(seed=4)
     assert all(np.array_equal(a[k], b[k]) for k in a)
-    assert isinstance(dm_env.StepType.FIRST, dm_env.StepType)

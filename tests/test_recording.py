@@ -11,8 +11,9 @@ from viz.recorder import Recorder, read_back
 def recorded(tmp_path_factory):
     path = tmp_path_factory.mktemp("rrd") / "run.rrd"
     maze = mazegen.generate(7, 5, 5)
-    report = Mission(maze, seed=1, observer=Recorder(path)).run()
-    return path, report
+    mission = Mission(maze, seed=1, observer=Recorder(path))
+    report = mission.run()
+    return path, report, mission.telemetry
 
 
 EXPECTED = {
@@ -26,6 +27,7 @@ EXPECTED = {
     "/firmware/pid/wall": "rerun.archetypes.Scalars",
     "/firmware/pid/encoder": "rerun.archetypes.Scalars",
     "/firmware/state": "rerun.archetypes.TextLog",
+    "/firmware/turns": "rerun.archetypes.TextLog",
     "/firmware/oled": "rerun.archetypes.TextDocument",
     "/map/believed_walls": "rerun.archetypes.LineStrips2D",
     "/map/true_walls": "rerun.archetypes.LineStrips2D",
@@ -37,7 +39,7 @@ EXPECTED = {
 
 
 def test_entity_paths_and_archetypes(recorded):
-    path, _ = recorded
+    path, _, _ = recorded
     archetypes = read_back(path)["archetypes"]
     for entity, archetype in EXPECTED.items():
         assert archetype in archetypes.get(entity, set()), entity
@@ -47,25 +49,39 @@ def test_entity_paths_and_archetypes(recorded):
 
 
 def test_last_sim_time_matches_the_report(recorded):
-    path, report = recorded
+    path, report, _ = recorded
     assert report["success"]
     assert read_back(path)["last_sim_time_s"] == pytest.approx(report["sim_time_s"], abs=1e-6)
+
+
+def _texts(path, entity):
+    """Every TextLog line of ``entity`` in the recording, in order."""
+    from rerun.chunk import RrdReader
+
+    texts = []
+    for chunk in RrdReader(str(path)).stream().to_chunks():
+        if chunk.entity_path == entity:
+            batch = chunk.to_record_batch()
+            column = [c for c in batch.schema.names if c.endswith("TextLog:text")][0]
+            for values in batch.column(column).to_pylist():
+                texts.extend(values)
+    return texts
 
 
 def test_recording_holds_the_blueprint_and_the_state_log(recorded):
     from rerun.chunk import RrdReader
 
-    path, _ = recorded
-    reader = RrdReader(str(path))
-    assert reader.blueprints(), "a default blueprint is saved with the recording"
-    states = set()
-    for chunk in reader.stream().to_chunks():
-        if chunk.entity_path == "/firmware/state":
-            batch = chunk.to_record_batch()
-            column = [c for c in batch.schema.names if c.endswith("TextLog:text")][0]
-            for values in batch.column(column).to_pylist():
-                states.update(values)
-    assert {"DRIVE", "ROTATE", "IDLE", "SPEEDRUN srDriving"} <= states
+    path, _, _ = recorded
+    assert RrdReader(str(path)).blueprints(), "a default blueprint is saved with the recording"
+    assert {"DRIVE", "ROTATE", "IDLE", "SPEEDRUN srDriving"} <= set(_texts(path,
+                                                                          "/firmware/state"))
+
+
+def test_every_turn_decision_is_on_the_timeline_with_its_cell(recorded):
+    path, _, telemetry = recorded
+    assert telemetry.turn_log
+    expected = [f"turn {turn} in cell ({x}, {y})" for (x, y), turn in telemetry.turn_log]
+    assert _texts(path, "/firmware/turns") == expected
 
 
 def test_rate_knob_and_bad_rate(tmp_path):

@@ -8,10 +8,10 @@ import time
 
 import pytest
 
-from controllers.firmware import FirmwareConfig
+from controllers.config import FirmwareConfig, HalfSizeFirmware
+from controllers.firmware import MouseFirmware
 from mousesim import mazegen
 from mousesim.runner import (
-    HalfSizeFirmware,
     Mission,
     MissionConfig,
     RunConfig,
@@ -168,3 +168,13 @@ def test_interrupted_run_keeps_its_report_and_recording(tmp_path):
     recording = read_back(rrd)
     assert "/mission/report" in recording["archetypes"]
     assert recording["last_sim_time_s"] == pytest.approx(report["sim_time_s"], abs=1e-6)
+
+
+def test_a_firmware_exception_is_a_failed_run_not_a_traceback(monkeypatch):
+    def broken(self, readings):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(MouseFirmware, "loop", broken)
+    report = Mission(mazegen.generate(3, 5, 5), seed=0).run()
+    assert not report["success"]
+    assert report["failure"] == "firmware error: ZeroDivisionError: division by zero"

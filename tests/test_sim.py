@@ -3,7 +3,6 @@
 import math
 
 import mujoco
-import numpy as np
 import pytest
 from helpers import encoder_distance, open_maze, run_pwm
 
@@ -203,5 +202,8 @@ def test_five_ray_cone_sees_a_wall_the_axis_misses():
         q[3:7] = [1, 0, 0, 0]
         mujoco.mj_forward(sim.model, sim.data)
         sim._update_tof(force=True)
-    assert five.readings().tof_mm["left"] <= one.readings().tof_mm["left"]
-    assert np.isfinite(list(five.true_tof_m().values())).any()
+    # the single ray along the side axis misses the wall line beside it (out of range);
+    # the cone's outer rays reach it, and the front ray's cone catches the corner post
+    assert one.readings().tof_mm["left"] == 255 and five.readings().tof_mm["left"] < 255
+    assert five.true_tof_m()["left"] < one.true_tof_m()["left"]
+    assert five.readings().tof_mm["front"] < one.readings().tof_mm["front"]

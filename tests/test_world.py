@@ -68,8 +68,25 @@ def test_mouse_starts_centred_facing_north():
     assert forward == pytest.approx([0, 1, 0], abs=1e-9)
 
 
-def test_build_is_fast_enough_to_build_per_run():
+def test_a_32x32_build_has_one_box_per_collinear_wall_run():
     maze = Maze.replace(mazegen.generate(2, 32))
     built = world.build(maze)
-    assert built.model.ngeom < 2 * 32 * 33  # merged: far fewer than one box per wall
+    names = [built.model.geom(g).name for g in range(built.model.ngeom)]
+    boxes = sorted(n for n in names if n.startswith("wall_"))
+    # the maximal collinear runs, counted here independently of world.wall_runs
+    runs = []
+    for axis, lines in (("h", maze.horizontal), ("v", maze.vertical)):
+        for line, walls in enumerate(lines):
+            i = 0
+            while i < len(walls):
+                if walls[i]:
+                    j = i
+                    while j + 1 < len(walls) and walls[j + 1]:
+                        j += 1
+                    runs.append(f"wall_{axis}{line}_{i}_{j}")
+                    i = j
+                i += 1
+    assert boxes == sorted(runs)
+    walls = sum(map(sum, maze.horizontal)) + sum(map(sum, maze.vertical))
+    assert len(boxes) < walls / 2  # merged: far fewer boxes than walls
     assert np.isfinite(built.model.geom_size).all()

@@ -11,14 +11,15 @@ Entity paths mirror the world:
   ``mouse/speed`` (m/s, truth);
 - ``firmware/pid/wall`` and ``firmware/pid/encoder``: the series error, p, i, d, output;
 - ``firmware/state`` (text log of FSM changes, srTurning/srDriving included),
-  ``firmware/oled`` (the OLED lines);
+  ``firmware/turns`` (each turn decided while exploring and returning, with its
+  cell), ``firmware/oled`` (the OLED lines);
 - ``map/true_walls``, ``map/believed_walls`` (wrong walls in red),
   ``map/flood`` (flood values per cell), ``map/planned_path``, ``map/mouse``;
 - ``mission/phase`` (text log), ``mission/report`` (the final run report).
 
 Timeline ``sim_time`` (a duration) for live data; poses and plots at
 ``rate_hz``, buffered and sent as columns, states and walls at every change;
-static data once.
+static data once. Everything of the firmware comes from its telemetry.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+
+from controllers.hal import UNREACHABLE
 
 TIMELINE = "sim_time"
 FLUSH_SAMPLES = 100
@@ -56,6 +59,7 @@ def default_blueprint() -> rrb.Blueprint:
             ),
             rrb.Vertical(
                 rrb.TextLogView(name="FSM state", origin="firmware/state"),
+                rrb.TextLogView(name="turn decisions", origin="firmware/turns"),
                 rrb.TextLogView(name="mission", origin="mission/phase"),
                 rrb.TextDocumentView(name="OLED", origin="firmware/oled"),
                 rrb.TextDocumentView(name="run report", origin="mission/report"),
@@ -95,18 +99,18 @@ class Recorder:
         self._walls = None
         self._flood = None
         self._path = None
+        self._turns = 0
         self._trail: list[list[float]] = []
         self._samples: list[tuple] = []
         self._now = 0.0
         self._wall_segments_all = None
         self._wall_truth = None
-        self._oled_key = None
         self._changes_key = None
         self._closed = False
 
     # -- the observer protocol ---------------------------------------------------
 
-    def start(self, sim, firmware) -> None:
+    def start(self, sim, telemetry) -> None:
         blueprint = default_blueprint()
         if self.path is not None:
             self.rec.save(self.path, default_blueprint=blueprint)
@@ -115,21 +119,21 @@ class Recorder:
         self.sim = sim
         self.maze = sim.maze
         self.cell = sim.scale.cell
-        self.rec.send_recording_name(f"{self.maze.name or 'maze'} {firmware.config.strategy}")
+        self.rec.send_recording_name(f"{self.maze.name or 'maze'} {telemetry.strategy}")
         self._log_static(sim)
         self._now = sim.time_s
-        self._log_changes(firmware)
-        self._sample(sim, firmware, sim.readings())
+        self._log_changes(telemetry)
+        self._sample(sim, telemetry, sim.readings())
         self._next_sample = sim.time_s + self.period_s
 
-    def step(self, sim, firmware, readings, command) -> None:
+    def step(self, sim, telemetry, readings, command) -> None:
         t = sim.time_s
         self._now = t
-        self._log_changes(firmware)
+        self._log_changes(telemetry)
         if t + 1e-9 < self._next_sample:
             return
         self._next_sample = t + self.period_s
-        self._sample(sim, firmware, readings)
+        self._sample(sim, telemetry, readings)
         if len(self._samples) >= FLUSH_SAMPLES:
             self._flush_samples()
 
@@ -209,25 +213,19 @@ class Recorder:
         goal = [[(x + 0.5) * c, (y + 0.5) * c] for x, y in self.maze.goals]
         log("map/goal", rr.Points2D(goal, radii=c * 0.3, colors=[[60, 160, 60, 90]]), static=True)
 
-    def _wall_segments(self, horizontal, vertical, want=lambda v: bool(v)):
-        c = self.cell
-        segments = []
-        for y, row in enumerate(horizontal):
-            for x, wall in enumerate(row):
-                if want(wall):
-                    segments.append([[x * c, y * c], [(x + 1) * c, y * c]])
-        for x, col in enumerate(vertical):
-            for y, wall in enumerate(col):
-                if want(wall):
-                    segments.append([[x * c, y * c], [x * c, (y + 1) * c]])
-        return segments
+    def _wall_segments(self, horizontal, vertical):
+        """The segments of the walls present."""
+        return [self._segment(axis, line, i)
+                for axis, lines in (("h", horizontal), ("v", vertical))
+                for line, walls in enumerate(lines) for i, wall in enumerate(walls) if wall]
 
     # -- on change ---------------------------------------------------------------------
 
-    def _log_changes(self, firmware) -> None:
-        f = firmware
-        key = (f.state, f.sr_state, f.phase, f.heading, f.goal_reached, f.message,
-               len(f.walls.visited), f.leg_index, f.cell, id(f.planned_path))
+    def _log_changes(self, t) -> None:
+        """Log what changed in the telemetry: the snapshots inside it are the same
+        objects until they change."""
+        key = (t.state, t.sub_state, t.phase, t.oled, id(t.walls), id(t.visited), id(t.flood),
+               t.cell, id(t.planned_path), len(t.turn_log))
         if key == self._changes_key:  # the common case: nothing changed this period
             return
         self._changes_key = key
@@ -240,29 +238,27 @@ class Recorder:
                 timed = True
             self.rec.log(path, archetype)
 
-        state = (firmware.state, firmware.sr_state)
+        state = (t.state, t.sub_state)
         if state != self._state:
             self._state = state
             log("firmware/state", rr.TextLog(" ".join(s for s in state if s)))
-        key = (firmware.state, firmware.sr_state, firmware.heading, firmware.goal_reached,
-               firmware.message)
-        if key != self._oled_key:  # what the OLED lines are made of
-            self._oled_key = key
-            oled = firmware.oled_lines()
-            if oled != self._oled:
-                self._oled = oled
-                log("firmware/oled", rr.TextDocument("\n".join(oled)))
-        if firmware.phase != self._phase:
-            self._phase = firmware.phase
-            log("mission/phase", rr.TextLog(firmware.phase))
-        walls = (len(firmware.walls.visited), firmware.leg_index, firmware.cell)
+        if t.oled and t.oled != self._oled:
+            self._oled = t.oled
+            log("firmware/oled", rr.TextDocument("\n".join(t.oled)))
+        if t.phase != self._phase:
+            self._phase = t.phase
+            log("mission/phase", rr.TextLog(t.phase))
+        for cell, turn in t.turn_log[self._turns:]:
+            log("firmware/turns", rr.TextLog(f"turn {turn} in cell ({cell[0]}, {cell[1]})"))
+        self._turns = len(t.turn_log)
+        walls = (id(t.walls), id(t.visited), id(t.flood), t.cell)
         if walls != self._walls:
             self._walls = walls
             self._time(self._now)
             timed = True
-            self._log_belief(firmware)
-        if firmware.planned_path != self._path:
-            self._path = firmware.planned_path
+            self._log_belief(t)
+        if t.planned_path != self._path:
+            self._path = t.planned_path
             c = self.cell
             points = [[(x + 0.5) * c, (y + 0.5) * c] for x, y in self._path]
             log("map/planned_path", rr.LineStrips2D([points] if points else [], colors=GREEN,
@@ -278,10 +274,10 @@ class Recorder:
                     truth.append(wall)
         return np.asarray(segments), np.asarray(truth, dtype=bool)
 
-    def _log_belief(self, firmware) -> None:
+    def _log_belief(self, t) -> None:
         if self._wall_segments_all is None:
             self._wall_segments_all, self._wall_truth = self._wall_table()
-        horizontal, vertical = firmware.walls.snapshot()
+        horizontal, vertical = t.walls
         believed = np.fromiter(
             (-1 if v is None else int(v) for rows in (horizontal, vertical) for r in rows
              for v in r), dtype=np.int8)
@@ -291,11 +287,11 @@ class Recorder:
         wrong = self._wall_segments_all[known & ~correct]
         self.rec.log("map/believed_walls", rr.LineStrips2D(right, colors=WHITE, radii=0.004))
         self.rec.log("map/wrong_walls", rr.LineStrips2D(wrong, colors=RED, radii=0.008))
-        flood = firmware.flood
+        flood = t.flood
         if flood is not None and flood is not self._flood:
             self._flood = flood
             values = np.asarray(flood)
-            xs, ys = np.nonzero(values < (1 << 20))
+            xs, ys = np.nonzero(values < UNREACHABLE)
             c = self.cell
             self.rec.log("map/flood", rr.Points2D(
                 np.column_stack(((xs + 0.5) * c, (ys + 0.5) * c)),
@@ -310,7 +306,7 @@ class Recorder:
 
     # -- live ----------------------------------------------------------------------------
 
-    def _sample(self, sim, firmware, readings) -> None:
+    def _sample(self, sim, telemetry, readings) -> None:
         """Buffer one sample of the live data; sent as columns every FLUSH_SAMPLES.
 
         The sample is built first and appended in one step, so that a Ctrl-C
@@ -331,8 +327,8 @@ class Recorder:
             tof.append(math.nan if out_of_range else mm)
         sample = (sim.time_s, pos, _quat_xyzw(data.xquat[self._mouse_body]), rays, colors, tof,
                   readings.encoders, truth.wheel_speed, truth.speed,
-                  list(firmware.wall_pid.terms().values()),
-                  list(firmware.enc_pid.terms().values()))
+                  list(telemetry.pid["wall"].values()),
+                  list(telemetry.pid["encoder"].values()))
         self._samples.append(sample)
         self._trail.append([float(pos[0]), float(pos[1]), 0.002])
 

@@ -1,0 +1,237 @@
+"""What the builder sets before flashing: the maze and the mouse, the tunable parameters,
+and the firmware's fixed constants.
+
+:class:`Geometry` is what a builder hard-codes about the contest (maze size, start,
+goal, time) and the mouse (wheels as calibrated, track, sensor positions).
+:class:`FirmwareConfig` holds the tunable parameters, the ones a ``[firmware]``
+TOML table sets; :class:`HalfSizeFirmware` the half-size mouse's own speeds. The
+module constants below are the numbers the firmware's logic is built on, each
+with its unit and where it comes from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .hal import PWM_MAX
+from .profile import ArcProfile
+from .strategies import DEFAULT_STRATEGY, legs
+
+MM_PER_M = 1000
+"""The readings are in millimetres, everything inside in metres."""
+CLASSIC_CELL_M = 0.180
+"""A classic maze's cell: speeds and gains tuned in it scale with the cell size."""
+FIRST_PERIOD_S = 0.002
+"""The control period assumed before two loops have run (or when time stands still)."""
+
+# -- sensing ------------------------------------------------------------------------
+NO_READING_MM = 1 << 16
+"""What a side sensor missing from the readings counts as: farther than any wall."""
+FRONT_WINDOW_CELLS = 0.6
+"""Front readings farther than this past the cell-centre distance (in cells) are of a
+wall too far away to place a stop on."""
+FRONT_WINDOW_MARGIN_MM = 10
+"""Front readings trusted to place a stop start this far beyond the cell-centre
+distance: closer means the mouse is already past the centre, on a scattered beam."""
+CENTRED_CELLS = 0.02
+"""Between two walls and within this (in cells) of the centre line, the mouse is taken
+to face the corridor on average, and the encoder heading is nudged towards it."""
+POST_CLEARANCE_CELLS = 0.15
+"""A side ranging counts for the lateral offset only this far (in cells) from a cell
+boundary: nearer, the 25-degree beams catch the edge of a post."""
+
+# -- odometry ----------------------------------------------------------------------
+LATERAL_LIMIT_CELLS = 0.2
+"""No real lateral offset is larger than this (in cells): a ranging beyond it is of a
+post or an opening. A single-wall ranging is trusted within half of it."""
+LATERAL_DEAD_RECKON_CELLS = 2.0
+"""How far (in cells) the lateral offset is dead-reckoned without a ranging: a degree
+of heading error is 3 mm per cell, so beyond two cells it is worth less than none."""
+
+# -- motion ------------------------------------------------------------------------
+RATE_WINDOW_SAMPLES = 5
+"""Control periods a speed or a yaw rate is measured over (about 8 ms at 2 ms): the
+encoders tick too coarsely for one period."""
+STOP_TOLERANCE_M = 0.0008
+"""A stop is on its mark within this distance at the tyre."""
+STOPPED_WHEEL_RAD_S = 1.0
+"""Wheel speed below which a wheel on its mark counts as stopped."""
+SETTLE_S = 0.02
+"""A move ends once the encoders have stood still this long."""
+MOTOR_LAG_S = 0.06
+"""About the time the wheels take to follow a PWM step: a smooth turn's feedforward
+looks this far ahead."""
+ARC_KD_S = 0.05
+"""A smooth turn's heading-rate gain, relative to its heading gain (seconds)."""
+ARC_SETTLED_DEG = 1.5
+ARC_SETTLED_RAD_S = 0.5
+"""A smooth turn ends once its heading lags the profile by less than ARC_SETTLED_DEG
+and its yaw rate by less than this."""
+ARC_MAX_LENGTHS = 2.0
+"""A smooth turn ends, settled or not, this many profile lengths after its start."""
+CELEBRATION_MIN_EXTRA_TURN = 0.25
+"""A celebration ends on a whole turn at least this much of a turn after its time."""
+OPEN_ENDED_RAD = 1e6
+"""The distance to go (rad) of a spin that has no end yet: the braking curve stays flat."""
+CRUISE_AVERAGING = 0.01
+"""Weight of one control period's sample in the measured cruise speed."""
+CRUISE_RAMP_FACTOR = 2.0
+"""Cruise speed is sampled only this many ramp times after a straight's start."""
+
+# -- the proof's time budget -------------------------------------------------------
+BUDGET_MIN_MOVES = 10
+"""Cell moves before the mission's pace is known well enough to budget by."""
+HOME_PACE_MARGIN = 1.15
+"""The way home is budgeted at the pace so far plus this share: its pace may differ."""
+BUDGET_SPARE_S = 10.0
+"""Seconds kept in hand when the return and the speedrun are budgeted."""
+FIRST_SPIN_GUESS_S = 1.0
+"""An in-place turn's time before the first one has been timed (s)."""
+SPEEDRUN_SETTLE_S = 0.1
+"""Seconds a speedrun loses per straight run to settling, in its estimate."""
+CRUISE_MIN_SAMPLES = 200
+"""Cruise samples needed before the measured speed replaces the motor calibration."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Geometry:
+    """What the builder hard-codes: the contest's maze and the mouse's own dimensions."""
+
+    maze_width: int = 16
+    maze_height: int = 16
+    start: tuple[int, int] = (0, 0)
+    start_heading: int = 0
+    """0 north, 1 east, 2 south, 3 west."""
+    goals: tuple[tuple[int, int], ...] = ((7, 7), (7, 8), (8, 7), (8, 8))
+    cell_m: float = CLASSIC_CELL_M
+    wall_thickness_m: float = 0.012
+    contest_time_s: float = 600.0
+    """The contest's time for the whole mission: a proof gives way to the return and
+    the speedrun when they would no longer fit."""
+    wheel_radius_m: float = 0.016
+    """Rolling radius as calibrated on a measured straight (a loaded tyre rolls a
+    little smaller than it measures)."""
+    track_m: float = 0.074
+    counts_per_wheel_rev: float = 240.0
+    front_sensor_x_m: float = 0.060
+    """Front ToF ahead of the wheel axle."""
+    side_sensor_x_m: float = 0.034
+    side_sensor_y_m: float = 0.028
+    """Side ToF sensors off the centre line."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class FirmwareConfig:
+    """Tunable firmware parameters. PWM in analogWrite counts, distances in metres."""
+
+    strategy: str = DEFAULT_STRATEGY
+    """Exploration strategy: as-raced, revised or proven."""
+    base_pwm: int = 70
+    """DRIVE base PWM (about 0.4 m/s search speed)."""
+    speedrun_pwm: int = 110
+    """SPEEDRUN base PWM: higher, below where the tyres slip at the chosen ramp."""
+    turn_pwm: int = 55
+    """Peak PWM of an in-place turn."""
+    min_pwm: int = 22
+    """Smallest PWM that still moves the mouse (the gearbox dead band)."""
+    accel_pwm_per_s: float = 600.0
+    """DRIVE ramp from standstill, PWM per second."""
+    speedrun_accel_pwm_per_s: float = 450.0
+    """SPEEDRUN ramp: slow enough to keep the wheels from slipping."""
+    decel_mps2: float = 1.5
+    """Deceleration before a stop (m/s²), gentle enough that braking does not skid."""
+    turn_decel_rad_s2: float = 40.0
+    """Angular deceleration at the end of a turn (rad/s²)."""
+    pwm_per_wheel_rad_s: float = 2.6
+    """Motor calibration: PWM per rad/s of steady wheel speed (above min_pwm)."""
+    speed_kp: float = 4.0
+    """PWM per rad/s of wheel speed below or above the braking curve."""
+    brake_pwm: float = 35.0
+    """Largest PWM below the back-EMF when braking, so that the tyres keep their grip."""
+    wall_kp: float = 900.0
+    """Wall-centering PID: PWM per metre of lateral offset."""
+    wall_ki: float = 0.0
+    wall_kd: float = 40.0
+    """PWM per metre/second of lateral drift."""
+    wall_limit_pwm: float = 25.0
+    heading_trust: float = 0.02
+    """Share of the encoder heading's error taken out per side ranging while centred
+    between two walls."""
+    wall_pid_speed_mps: float = 0.4
+    """Speed the wall PID gains are for (in a 180 mm cell; half that in a half-size maze)."""
+    enc_kp: float = 1.5
+    """Encoder PID: PWM per count of left/right difference."""
+    enc_ki: float = 4.0
+    enc_kd: float = 0.02
+    enc_limit_pwm: float = 25.0
+    turn_balance_kp: float = 1.0
+    """PWM per count of difference between the wheels in a turn."""
+    max_steer_deg: float = 8.0
+    """Largest heading error the wall-centering PID may steer into: beyond it a large
+    offset after a turn would swing the mouse into the opposite wall."""
+    sense_offset_cells: float = 0.14
+    """How far past a cell boundary (in cells) the walls of the new cell are read."""
+    front_reliable_mm: int = 40
+    """Closest front reading trusted to correct a stop: the VL53L0X scatters below ~30 mm."""
+    search_turn_radius_cells: float = 0.30
+    """Size (in cells) of the smooth quarter turns (exploring, returning and racing):
+    each starts this far before the cell centre and ends this far past it; 0 stops at
+    the centre and turns in place instead. The curvature eases in and out, so the
+    tightest radius is about 0.8 of this. The turn must start after the sense point;
+    a smaller turn keeps the inner wheel further from the corner post."""
+    search_turn_pwm: int = 70
+    """Base PWM of a smooth turn, at most the DRIVE base: the heading has to follow the
+    turn's curvature through the motors' lag."""
+    celebration_s: float = 5.0
+    celebration_pwm: int = 40
+    geometry: Geometry = field(default_factory=Geometry)
+
+    def __post_init__(self) -> None:
+        legs(self.strategy)  # a ValueError that names the valid strategies
+        for name in ("base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "celebration_pwm",
+                     "search_turn_pwm"):
+            value = getattr(self, name)
+            if not 0 < value <= PWM_MAX:
+                raise ValueError(f"{name} must be within 1..255, not {value}")
+        if self.min_pwm >= min(self.base_pwm, self.turn_pwm, self.search_turn_pwm):
+            raise ValueError("min_pwm must be below base_pwm, turn_pwm and search_turn_pwm")
+        for name in ("accel_pwm_per_s", "speedrun_accel_pwm_per_s", "decel_mps2",
+                     "turn_decel_rad_s2", "pwm_per_wheel_rad_s", "max_steer_deg"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive")
+        if not 0 <= self.sense_offset_cells < 0.5:
+            raise ValueError("sense_offset_cells must be within 0..0.5")
+        size = self.search_turn_radius_cells * self.geometry.cell_m
+        if size and not (self.geometry.track_m / 2 < 1 / ArcProfile(size).peak_curvature
+                         and size <= (0.5 - self.sense_offset_cells) * self.geometry.cell_m):
+            raise ValueError("search_turn_radius_cells must be 0, or large enough that the "
+                             "inner wheel keeps rolling forwards and within "
+                             "0.5 - sense_offset_cells")
+
+
+@dataclass(frozen=True, kw_only=True)
+class HalfSizeFirmware:
+    """The half-size mouse's own speeds, in place of these [firmware] fields.
+
+    Its wheels are half the size on gearmotors of the same speed, so a PWM that
+    drives the classic mouse through a 180 mm cell drives it through a 90 mm cell
+    in the same time: at the classic PWMs, proving a 32x32 path takes longer than
+    the contest's 10 minutes. [firmware] sets every other parameter for both mice.
+    """
+
+    base_pwm: int = 100
+    speedrun_pwm: int = 120
+    turn_pwm: int = 80
+    turn_decel_rad_s2: float = 70.0
+    accel_pwm_per_s: float = 900.0
+    search_turn_pwm: int = 60
+    """Slower than its search speed: its smooth turns are half the size at the same
+    wheel speeds, so the heading would have to turn twice as fast through the same
+    motor lag."""
+
+
+ROLLING_RADIUS_FACTOR = {"classic": 0.9946, "halfsize": 0.9892}
+"""Rolling radius / tyre radius of each mouse, as a builder calibrates it: drive a
+measured straight (or spin ten turns) and compare with the encoders. The loaded tyre
+creeps by a fixed ~0.09 mm of radius, so the small wheel loses twice the share.
+tests/test_calibration.py measures both figures again on the model."""

@@ -1,0 +1,402 @@
+"""The motion layer: a queue of moves, driven to PWM each control period.
+
+Whoever plans (the FSM while exploring, the speedrun plan, or another planner)
+fills the queue with moves and reads back when it has run dry:
+
+- :class:`Straight`: on from a cell centre, to a stop, into a smooth turn, or
+  open-ended until told where to end (:meth:`Motion.stop_at`,
+  :meth:`Motion.turn_at`); steered by the wall-centering and encoder PIDs;
+- :class:`SmoothTurn`: a quarter turn at speed, its heading following an
+  :class:`~controllers.profile.ArcProfile` of the distance driven;
+- :class:`Spin`: a turn in place to a cardinal heading; :class:`Celebration` a
+  timed spin that ends on a whole turn.
+
+A move that ends at speed hands its PWM to the next one in the same period (a
+straight to its smooth turn, a smooth turn to the straight after it); a move
+that ends at rest settles first. Motion also times its turns and measures the
+cruise speed, for the proof's time budget (:class:`MotionStats`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from .config import (
+    ARC_KD_S,
+    ARC_MAX_LENGTHS,
+    ARC_SETTLED_DEG,
+    ARC_SETTLED_RAD_S,
+    CELEBRATION_MIN_EXTRA_TURN,
+    CRUISE_AVERAGING,
+    CRUISE_RAMP_FACTOR,
+    FIRST_SPIN_GUESS_S,
+    MOTOR_LAG_S,
+    OPEN_ENDED_RAD,
+    RATE_WINDOW_SAMPLES,
+    SETTLE_S,
+    STOP_TOLERANCE_M,
+    STOPPED_WHEEL_RAD_S,
+    FirmwareConfig,
+)
+from .hal import PWM_MAX, Readings
+from .odometry import Odometry
+from .profile import ArcProfile, BrakingCurve, RateWindow
+from .sensing import WallSensing
+from .steering import Steering
+
+PWM = tuple[int, int]
+
+
+@dataclass
+class MotionStats:
+    """What motion has measured of the mouse's pace, for the proof's time budget."""
+
+    longest_spin_s: float = FIRST_SPIN_GUESS_S
+    """The longest in-place turn so far (s); a guess until the first one is timed."""
+    spins_timed: int = 0
+    longest_arc_s: float = 0.0
+    """The longest smooth turn so far (s)."""
+    cruise_rad_s_per_pwm: float = 0.0
+    """Wheel speed per PWM above min_pwm, measured cruising at the DRIVE base PWM."""
+    cruise_samples: int = 0
+
+    def time_spin(self, seconds: float) -> None:
+        self.longest_spin_s = max(seconds, self.longest_spin_s) if self.spins_timed else seconds
+        self.spins_timed += 1
+
+    def sample_cruise(self, rad_s_per_pwm: float) -> None:
+        self.cruise_rad_s_per_pwm += CRUISE_AVERAGING * (rad_s_per_pwm - self.cruise_rad_s_per_pwm)
+        self.cruise_samples += 1
+
+
+@dataclass
+class Straight:
+    """Straight on from a cell centre (or from where the last turn left the mouse)."""
+
+    max_pwm: int
+    accel: float
+    """Ramp from rest, PWM per second."""
+    end_m: float | None = None
+    """Distance from the centre it starts at to the centre it ends at; None: on until
+    told (:meth:`Motion.stop_at`, :meth:`Motion.turn_at`)."""
+    into_turn: bool = False
+    """At ``end_m`` the next move, a smooth turn, takes over at speed: no stop."""
+    search: bool = True
+    """A search straight (DRIVE, not SPEEDRUN): its cruise speed is measured."""
+    ref: tuple[int, int] = (0, 0)
+    t0: float = 0.0
+    stop_m: float | None = None
+    """Where it stops, from its start."""
+    turn_m: float | None = None
+    """Where the smooth turn after it takes over, from its start."""
+    next_sense_m: float = 0.0
+    """Distance at which the next cell boundary (plus the sense offset) is crossed."""
+    front_ranging: tuple[int, float] | None = None
+    """The last fresh front reading (mm) on this straight in the range trusted to place
+    its end, and the distance travelled when it was taken."""
+    handover_pwm: int | None = None
+
+    def start(self, m: Motion, handover_pwm: int | None) -> None:
+        odo, cfg = m.odometry, m.config
+        ahead, m.ahead_m = m.ahead_m, 0.0
+        self.next_sense_m = cfg.geometry.cell_m / 2 + m.sensing.sense_offset_m - ahead
+        if self.end_m is not None:
+            if self.into_turn:
+                self.turn_m = self.end_m - ahead - m.turn_size_m
+            else:
+                self.stop_m = self.end_m - ahead
+        rolling = handover_pwm is not None
+        # out of a smooth turn, the ramp goes on from the turn's PWM
+        self.t0 = odo.t - (handover_pwm - cfg.min_pwm) / self.accel if rolling else odo.t
+        if not rolling:
+            m.speed_window.clear()
+        self.ref = odo.encoders
+        odo.lateral.start_straight()
+        m.steering.start_straight()
+
+    def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
+        odo, cfg = m.odometry, m.config
+        r = cfg.geometry.wheel_radius_m
+        travelled = odo.travelled(self.ref)
+        if self.turn_m is not None and travelled >= self.turn_m:
+            self.handover_pwm = self.max_pwm
+            return None
+        odo.lateral.dead_reckon(travelled)
+        speed = m.wheel_speed(travelled / odo.m_per_count)
+        base = min(self.max_pwm, cfg.min_pwm + self.accel * (odo.t - self.t0))
+        cruising = (self.search and self.max_pwm == cfg.base_pwm and odo.t - self.t0
+                    > CRUISE_RAMP_FACTOR * (cfg.base_pwm - cfg.min_pwm) / self.accel)
+        if cruising and self.stop_m is None and self.turn_m is None:
+            m.stats.sample_cruise(speed / (cfg.base_pwm - cfg.min_pwm))
+        if self.turn_m is not None and self.max_pwm > cfg.search_turn_pwm:
+            # brake to the smooth turn's speed by where it begins
+            base = min(base, m.braking.pwm(base, (self.turn_m - travelled) / r, speed,
+                                           cfg.decel_mps2 / r, end_speed=m.turn_speed))
+        if self.stop_m is not None:
+            approach = m.braking.pwm(base, (self.stop_m - travelled) / r, speed,
+                                     cfg.decel_mps2 / r)
+            if approach is None:
+                return None if m.settled() else (0, 0)
+            base = approach
+        encoders, ref = odo.encoders, self.ref
+        diff = (encoders[1] - ref[1]) - (encoders[0] - ref[0])
+        steer = m.steering.update(readings, dt, diff, speed * r, lambda: m.sensing.clear_of_posts(
+            travelled, self.next_sense_m))
+        return _pwm(base - steer), _pwm(base + steer)
+
+
+@dataclass
+class SmoothTurn:
+    """A smooth quarter turn at speed (``turn`` 1 right, 3 left), from ``turn_size_m``
+    before a cell centre on the old centre line to as far past it on the new one."""
+
+    turn: int
+    direction: int = 0
+    """+1 anticlockwise (left), -1 clockwise (right)."""
+    theta0: float = 0.0
+    """The cardinal heading it turns from."""
+    pwm: int = 0
+    """Base PWM in the turn."""
+    t0: float = 0.0
+    ref: tuple[int, int] = (0, 0)
+    handover_pwm: int | None = None
+
+    def start(self, m: Motion, handover_pwm: int | None) -> None:
+        odo, cfg = m.odometry, m.config
+        self.direction = 1 if self.turn == 3 else -1
+        self.theta0 = odo.cardinal(odo.heading)
+        self.pwm = min(cfg.search_turn_pwm if handover_pwm is None else handover_pwm,
+                       cfg.search_turn_pwm)
+        self.t0, self.ref = odo.t, odo.encoders
+        m.yaw_window.clear()
+        m.ahead_m = m.turn_size_m + odo.lateral.ahead_after_turn(self.turn)
+
+    def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
+        """The turn's wheel speeds as feedforward (looking ahead by the motors' lag), and
+        a PD on how far the heading, and its rate, lag the profile's. Past the profile's
+        end it holds the new heading until the turning has died down."""
+        odo, cfg, profile = m.odometry, m.config, m.arc_profile
+        r = cfg.geometry.wheel_radius_m
+        travelled = odo.travelled(self.ref)
+        speed = max(0.0, m.wheel_speed(travelled / odo.m_per_count)) * r
+        turned = (odo.theta - self.theta0) * self.direction
+        yaw_rate = m.yaw_window.rate(odo.t, turned)
+        lag = profile.angle(travelled) - turned
+        lag_rate = speed * profile.curvature(travelled) - yaw_rate
+        settled = abs(lag) < math.radians(ARC_SETTLED_DEG) and abs(lag_rate) < ARC_SETTLED_RAD_S
+        if travelled >= profile.length_m and (
+                settled or travelled > ARC_MAX_LENGTHS * profile.length_m):
+            odo.turned(self.turn)
+            m.ahead_m += travelled - profile.length_m
+            m.stats.longest_arc_s = max(m.stats.longest_arc_s, odo.t - self.t0)
+            self.handover_pwm = self.pwm
+            return None
+        curvature = profile.curvature(travelled + speed * MOTOR_LAG_S)
+        differential = speed / r * curvature * cfg.geometry.track_m / 2  # wheel rad/s
+        counts = 2 * odo.counts_per_rad  # count difference per radian
+        steer = self.direction * (cfg.pwm_per_wheel_rad_s * differential
+                                  + cfg.enc_kp * counts * lag
+                                  + ARC_KD_S * cfg.enc_kp * counts * lag_rate)
+        return _pwm(self.pwm - steer), _pwm(self.pwm + steer)
+
+
+@dataclass
+class Spin:
+    """Turn in place: ``turn`` 1 right, 2 around, 3 left (quarter turns clockwise).
+
+    The turn ends on the cardinal heading by the encoders' reckoning, so that it
+    also takes out what heading error the last move left."""
+
+    turn: int
+    direction: int = 0
+    """+1 anticlockwise (left), -1 clockwise (right)."""
+    target_counts: float | None = None
+    """Counts per wheel to turn; None while a celebration spins open-ended."""
+    max_pwm: int = 0
+    t0: float = 0.0
+    ref: tuple[int, int] = (0, 0)
+    counts_per_rad: float = 0.0
+    handover_pwm: int | None = field(default=None, init=False)
+
+    def start(self, m: Motion, handover_pwm: int | None) -> None:
+        odo = m.odometry
+        angle = math.remainder(odo.cardinal((odo.heading + self.turn) % 4) - odo.theta,
+                               2 * math.pi)
+        if self.turn == 2 and angle > 0:  # turn around clockwise, whatever the error
+            angle -= 2 * math.pi
+        m.ahead_m = odo.lateral.ahead_after_turn(self.turn)
+        self._begin(m, 1 if angle > 0 else -1, abs(angle) * odo.counts_per_rad,
+                    m.config.turn_pwm)
+
+    def _begin(self, m: Motion, direction: int, target_counts: float | None,
+               max_pwm: int) -> None:
+        m.speed_window.clear()
+        self.direction, self.target_counts, self.max_pwm = direction, target_counts, max_pwm
+        self.t0, self.ref = m.odometry.t, m.odometry.encoders
+        self.counts_per_rad = m.odometry.counts_per_rad
+
+    def remaining_rad(self, progress: float, t: float) -> float:
+        """Body radians still to turn at ``t``, after ``progress`` counts per wheel."""
+        return (self.target_counts - progress) / self.counts_per_rad
+
+    def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
+        odo, cfg = m.odometry, m.config
+        d_left = (odo.encoders[0] - self.ref[0]) * -self.direction
+        d_right = (odo.encoders[1] - self.ref[1]) * self.direction
+        progress = (d_left + d_right) / 2
+        remaining_rad = self.remaining_rad(progress, odo.t)
+        g = cfg.geometry
+        wheel_per_body = g.track_m / 2 / g.wheel_radius_m
+        speed = m.wheel_speed(progress)
+        peak = min(self.max_pwm, cfg.min_pwm + cfg.accel_pwm_per_s * (odo.t - self.t0))
+        base = m.braking.pwm(peak, remaining_rad * wheel_per_body, speed,
+                             cfg.turn_decel_rad_s2 * wheel_per_body)
+        if base is None:
+            return None if m.settled() else (0, 0)
+        balance = cfg.turn_balance_kp * (d_right - d_left)
+        return (_pwm(-self.direction * (base + balance)),
+                _pwm(self.direction * (base - balance)))
+
+    def finish(self, m: Motion) -> None:
+        m.stats.time_spin(m.odometry.t - self.t0)
+        m.odometry.turned(self.turn)
+
+
+@dataclass
+class Celebration(Spin):
+    """Spin anticlockwise for ``seconds``, then on to the next whole turn."""
+
+    turn: int = 0
+    seconds: float = 0.0
+    until: float = 0.0
+
+    def start(self, m: Motion, handover_pwm: int | None) -> None:
+        self.until = m.odometry.t + self.seconds
+        self._begin(m, 1, None, m.config.celebration_pwm)
+
+    def remaining_rad(self, progress: float, t: float) -> float:
+        if self.target_counts is not None:
+            return super().remaining_rad(progress, t)
+        if t >= self.until:  # time's up: on to a whole turn, braking from the next period
+            whole = 2 * math.pi * self.counts_per_rad
+            self.target_counts = math.ceil((progress + CELEBRATION_MIN_EXTRA_TURN * whole)
+                                           / whole) * whole
+        return OPEN_ENDED_RAD
+
+    def finish(self, m: Motion) -> None:
+        pass  # not timed as a turn; back on the heading it started on
+
+
+class Motion:
+    """The queue of moves and what they share: the odometry, the wall sensing, the
+    steering PIDs, the braking curve and the speed measurements."""
+
+    def __init__(self, config: FirmwareConfig, odometry: Odometry, sensing: WallSensing,
+                 steering: Steering):
+        self.config, self.odometry, self.sensing, self.steering = (
+            config, odometry, sensing, steering)
+        g = config.geometry
+        self.turn_size_m = config.search_turn_radius_cells * g.cell_m
+        self.arc_profile = ArcProfile(self.turn_size_m) if self.turn_size_m else None
+        """The smooth quarter turn's profile; None when turns are in place."""
+        self.turn_speed = (config.search_turn_pwm - config.min_pwm) / config.pwm_per_wheel_rad_s
+        """Wheel speed (rad/s) a smooth turn is entered at."""
+        self.braking = BrakingCurve(
+            min_pwm=config.min_pwm, pwm_per_rad_s=config.pwm_per_wheel_rad_s,
+            speed_kp=config.speed_kp, brake_pwm=config.brake_pwm,
+            tolerance_rad=STOP_TOLERANCE_M / g.wheel_radius_m,
+            stopped_rad_s=STOPPED_WHEEL_RAD_S)
+        self.speed_window = RateWindow(RATE_WINDOW_SAMPLES)
+        self.yaw_window = RateWindow(RATE_WINDOW_SAMPLES)
+        self._counts_per_rev = g.counts_per_wheel_rev
+        self.stats = MotionStats()
+        self.current: Straight | SmoothTurn | Spin | None = None
+        self.queue: deque = deque()
+        self.ahead_m = 0.0
+        """How far past the cell centre the next straight starts (set by a turn)."""
+        self._settle_since: float | None = None
+        self._settle_counts = (0, 0)
+
+    # -- the queue -----------------------------------------------------------------
+
+    @property
+    def idle(self) -> bool:
+        """No move under way and none queued."""
+        return self.current is None
+
+    def run(self, *moves) -> None:
+        """Queue ``moves``; the first starts now if nothing is under way."""
+        self.queue.extend(moves)
+        if self.current is None:
+            self._start_next(None)
+
+    def clear(self) -> None:
+        """Drop every move: the motors stop."""
+        self.current = None
+        self.queue.clear()
+
+    def stop_at(self, distance_m: float) -> None:
+        """The open-ended straight under way stops ``distance_m`` from its start."""
+        self.current.stop_m = distance_m
+
+    def turn_at(self, centre_m: float, turn: int, then: Straight) -> None:
+        """The open-ended straight under way turns smoothly (``turn`` 1 right, 3 left)
+        round the cell centre ``centre_m`` from its start, and ``then`` follows."""
+        self.current.turn_m = centre_m - self.turn_size_m
+        self.queue.extend((SmoothTurn(turn), then))
+
+    def place_end(self, centre_m: float) -> None:
+        """The straight under way ends (a stop, or the start of its smooth turn) by the
+        cell centre ``centre_m`` from its start, as a front ranging placed it."""
+        straight = self.current
+        if straight.turn_m is not None:
+            straight.turn_m = centre_m - self.turn_size_m
+        else:
+            straight.stop_m = centre_m
+
+    def _start_next(self, handover_pwm: int | None) -> None:
+        if self.queue:
+            self.current = self.queue.popleft()
+            self.current.start(self, handover_pwm)
+
+    # -- each control period ---------------------------------------------------------
+
+    def update(self, readings: Readings, dt: float) -> PWM:
+        """The motors' PWM for this period. A move that ends at speed hands over to the
+        next, driven in the same period; one that ends at rest leaves the motors off
+        for this period while the next starts."""
+        while self.current is not None:
+            pwm = self.current.drive(self, readings, dt)
+            if pwm is not None:
+                return pwm
+            done, self.current = self.current, None
+            handover = done.handover_pwm
+            if handover is None:
+                finish = getattr(done, "finish", None)
+                if finish is not None:
+                    finish(self)
+                self._settle_since = None
+            self._start_next(handover)
+            if handover is None:
+                break
+        return 0, 0
+
+    def wheel_speed(self, progress_counts: float) -> float:
+        """Wheel speed (rad/s) along the move, from the last few periods' counts."""
+        counts_per_s = self.speed_window.rate(self.odometry.t, progress_counts)
+        return counts_per_s * 2 * math.pi / self._counts_per_rev
+
+    def settled(self) -> bool:
+        """On the mark: the encoders have stood still for SETTLE_S."""
+        odo = self.odometry
+        if self._settle_since is None or odo.encoders != self._settle_counts:
+            self._settle_since = odo.t
+            self._settle_counts = odo.encoders
+            return False
+        return odo.t - self._settle_since >= SETTLE_S
+
+
+def _pwm(value: float) -> int:
+    return int(max(-PWM_MAX, min(PWM_MAX, round(value))))

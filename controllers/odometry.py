@@ -1,0 +1,134 @@
+"""Where the mouse believes it is, from its encoders with the walls' help.
+
+:class:`Odometry` integrates the heading from the left/right count difference,
+measures distance driven from any point, and keeps the believed cell and
+cardinal heading. The side walls correct it twice: while centred between two
+walls the heading drifts back towards the corridor's (``trust_heading``), and
+the :class:`LateralEstimate` keeps the offset from the corridor's centre line,
+ranged from the side walls and dead-reckoned between rangings, so that a turn
+knows how far off the line it starts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from .config import LATERAL_DEAD_RECKON_CELLS, LATERAL_LIMIT_CELLS, Geometry
+from .hal import Readings
+from .wallmap import Cell
+
+MS_PER_S = 1000
+
+
+class Odometry:
+    """Heading, distance, cell and cardinal heading as the encoders tell them."""
+
+    def __init__(self, geometry: Geometry):
+        self.geometry = geometry
+        self.m_per_count = 2 * math.pi * geometry.wheel_radius_m / geometry.counts_per_wheel_rev
+        self.counts_per_rad = (geometry.track_m / 2) / self.m_per_count
+        """Counts per wheel for a radian of body rotation in place."""
+        self.t = 0.0
+        """Seconds since power-on, as of the last readings."""
+        self.encoders = (0, 0)
+        self.theta = 0.0
+        """Heading (rad, anticlockwise) since the start, integrated from the encoders."""
+        self.heading = geometry.start_heading
+        """The cardinal direction faced: 0 north, 1 east, 2 south, 3 west."""
+        self.cell: Cell = tuple(geometry.start)
+        self.lateral = LateralEstimate(LATERAL_LIMIT_CELLS * geometry.cell_m,
+                                       LATERAL_DEAD_RECKON_CELLS * geometry.cell_m,
+                                       self.heading_error)
+
+    def update(self, readings: Readings) -> None:
+        """New readings: the time, and the counts, whose difference turns the mouse."""
+        self.t = readings.t_ms / MS_PER_S
+        encoders = readings.encoders
+        d_left = encoders[0] - self.encoders[0]
+        d_right = encoders[1] - self.encoders[1]
+        self.theta = self.theta + (d_right - d_left) / 2 / self.counts_per_rad
+        self.encoders = encoders
+
+    def travelled(self, ref: tuple[int, int]) -> float:
+        """Metres driven (the axle's midpoint) since the counts were ``ref``."""
+        counts = ((self.encoders[0] - ref[0]) + (self.encoders[1] - ref[1])) / 2
+        return counts * self.m_per_count
+
+    def cardinal(self, heading: int) -> float:
+        """The encoder heading (rad) that faces ``heading`` (0 north .. 3 west), the one
+        nearest the present heading."""
+        quarters = (heading - self.geometry.start_heading) % 4
+        turns = round((self.theta + quarters * math.pi / 2) / (2 * math.pi))
+        return -quarters * math.pi / 2 + 2 * math.pi * turns
+
+    def heading_error(self) -> float:
+        """How far (rad, anticlockwise) the encoder heading is off the cardinal one."""
+        return self.theta - self.cardinal(self.heading)
+
+    def trust_heading(self, share: float) -> None:
+        """Take ``share`` of the heading's error out: the walls say it faces the corridor."""
+        cardinal = self.cardinal(self.heading)
+        self.theta += share * (cardinal - self.theta)
+
+    def turned(self, turn: int) -> None:
+        """A turn ended: 1 right, 2 around, 3 left (quarter turns clockwise)."""
+        self.heading = (self.heading + turn) % 4
+
+
+class LateralEstimate:
+    """The offset from the corridor's centre line (m, + left): ranged from the side
+    walls, dead-reckoned from the encoders in between; None until ranged since the
+    last turn."""
+
+    def __init__(self, limit_m: float, dead_reckon_m: float,
+                 heading_error: Callable[[], float]):
+        self.limit_m = limit_m
+        self.dead_reckon_m = dead_reckon_m
+        self._heading_error = heading_error
+        """How far (rad) the mouse faces off the corridor, asked only when needed."""
+        self.offset_m: float | None = None
+        self._travelled = 0.0
+        self._unranged_m = 0.0
+        """How far the mouse has driven since the offset was last ranged."""
+
+    def start_straight(self) -> None:
+        """Distances now count from the start of a new straight."""
+        self._travelled = 0.0
+
+    def range(self, offset_m: float, both_walls: bool) -> None:
+        """A fresh side ranging of the offset. One wall seen near where walls begin or
+        end is often a ranging past a post: far off the estimate (or, with no
+        estimate, far off the line), it is ignored; otherwise it is averaged in. Both
+        walls seen is taken as it is."""
+        limit = self.limit_m
+        if abs(offset_m) > limit:
+            return
+        if both_walls or (self.offset_m is None and abs(offset_m) < limit / 2):
+            self.offset_m = offset_m
+        elif self.offset_m is not None and abs(offset_m - self.offset_m) < limit / 2:
+            self.offset_m += 0.5 * (offset_m - self.offset_m)
+        else:
+            return
+        self._unranged_m = 0.0
+
+    def dead_reckon(self, travelled: float) -> None:
+        """Driven on to ``travelled`` metres along the straight."""
+        moved, self._travelled = travelled - self._travelled, travelled
+        if self.offset_m is None:
+            return
+        self.offset_m += moved * math.sin(self._heading_error())
+        self._unranged_m += moved
+        if self._unranged_m > self.dead_reckon_m:
+            self.offset_m = None
+
+    def ahead_after_turn(self, turn: int) -> float:
+        """How far ahead of the cell centre a quarter turn puts the mouse along the new
+        corridor, from its last offset (then forgotten): left of the centre line is
+        ahead turning left and behind turning right."""
+        left_of_line, self.offset_m = self.offset_m, None
+        if turn == 2 or left_of_line is None:
+            return 0.0
+        limit = self.limit_m
+        left_of_line = max(-limit, min(limit, left_of_line))
+        return left_of_line if turn == 3 else -left_of_line

@@ -1,0 +1,104 @@
+"""Steering on a straight: the wall-centering PID, and the encoder PID where there are
+no walls to centre on.
+
+Between side walls the wall-centering PID steers on the offset from the
+corridor's centre line, updated at each fresh side ranging (the ToF parts
+update slowly); each ranging also corrects the odometry (the lateral offset, and
+the heading while centred between two walls). Without side walls the encoder
+PID holds the count difference that faces the cardinal heading. The output is
+a PWM difference: positive turns left (anticlockwise).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .config import CENTRED_CELLS, CLASSIC_CELL_M, MM_PER_M, FirmwareConfig
+from .hal import Readings
+from .odometry import Odometry
+from .pid import PID
+from .sensing import BOTH, NO_WALL, WallSensing
+
+SLOWEST_SPEED_MPS = 1e-6
+"""Speeds below this count as this, so that the wall PID's speed scaling stays finite."""
+
+
+class Steering:
+    """The two PIDs of a straight, and which of them steers."""
+
+    def __init__(self, config: FirmwareConfig, odometry: Odometry, sensing: WallSensing):
+        self.odometry, self.sensing = odometry, sensing
+        self.wall_pid = PID(config.wall_kp, config.wall_ki, config.wall_kd,
+                            output_limit=config.wall_limit_pwm,
+                            integral_limit=config.wall_limit_pwm / 2)
+        self.enc_pid = PID(config.enc_kp, config.enc_ki, config.enc_kd,
+                           output_limit=config.enc_limit_pwm,
+                           integral_limit=config.enc_limit_pwm / 2)
+        g = config.geometry
+        self.heading_trust = config.heading_trust
+        self.centred_mm = CENTRED_CELLS * g.cell_m * MM_PER_M
+        self.reference_speed_mps = config.wall_pid_speed_mps * g.cell_m / CLASSIC_CELL_M
+        """The speed the wall PID's gains are for, in this maze's cells."""
+        self.max_steer_rad = math.radians(config.max_steer_deg)
+        self._side_mode = NO_WALL
+        self._wall_steer = 0.0
+        self._enc_target = 0.0
+        self._last_side: tuple[int, int] | None = None
+        self._last_side_t = 0.0
+
+    def start_straight(self) -> None:
+        """A new straight: both PIDs start afresh, facing the cardinal heading."""
+        self._enc_target = self._heading_target(0)
+        self.enc_pid.reset()
+        self.wall_pid.reset()
+        self._side_mode = NO_WALL
+        self._wall_steer = 0.0
+
+    def _heading_target(self, diff: float) -> float:
+        """The encoder PID's count-difference target that faces the cardinal heading,
+        given the difference ``diff`` counted so far on this straight."""
+        odo = self.odometry
+        return diff + (odo.cardinal(odo.heading) - odo.theta) * 2 * odo.counts_per_rad
+
+    def update(self, readings: Readings, dt: float, diff: int, speed_mps: float,
+               clear_of_posts) -> float:
+        """The PWM difference for this period: ``diff`` is the right-minus-left count
+        difference on this straight, ``clear_of_posts()`` whether a side ranging may
+        correct the lateral offset.
+
+        The wall PID's output shrinks in proportion above the search speed: a heading
+        error moves the mouse sideways in proportion to its speed, so the same gains
+        would overcorrect, and oscillate, on a fast speedrun straight."""
+        mode, offset_mm, sides = self.sensing.side_offset(readings)
+        odo = self.odometry
+        if mode != self._side_mode:
+            self.wall_pid.reset()
+            self._side_mode = mode
+            self._wall_steer = 0.0
+            self._last_side = None
+            if not mode:
+                # Walls gone: back to the cardinal heading. Holding the count difference
+                # of the moment would keep whatever angle the wall PID was steering at,
+                # and the mouse would drift sideways for the rest of the straight.
+                self._enc_target = self._heading_target(diff)
+                self.enc_pid.reset()
+        if not mode:
+            return self.enc_pid.update(self._enc_target, diff, dt)
+        if sides != self._last_side:  # a fresh ranging: the ToF updates slowly
+            since = odo.t - self._last_side_t if self._last_side is not None else dt
+            self._last_side = sides
+            self._last_side_t = odo.t
+            self._wall_steer = self.wall_pid.update(0.0, offset_mm / MM_PER_M, max(since, dt))
+            if clear_of_posts():
+                odo.lateral.range(offset_mm / MM_PER_M, mode == BOTH)
+            if mode == BOTH and abs(offset_mm) < self.centred_mm:
+                # centred between two walls: on average the mouse faces the corridor,
+                # so the encoder heading drifts back to it slowly
+                odo.trust_heading(self.heading_trust)
+        steer = self._wall_steer * min(1.0, self.reference_speed_mps
+                                       / max(speed_mps, SLOWEST_SPEED_MPS))
+        # steer > 0 turns left (anticlockwise): not beyond the steering limit
+        error = odo.heading_error()
+        if abs(error) > self.max_steer_rad and steer * error > 0:
+            return 0.0
+        return steer

@@ -1,0 +1,146 @@
+"""The motion layer on the kinematic mouse: moves from the queue, checked against the
+mouse's true position and heading. No FSM, no physics engine."""
+
+import math
+
+import pytest
+from helpers import open_maze
+from kinematic import CELL, KinematicMouse, geometry
+
+from controllers.config import FirmwareConfig
+from controllers.hal import Command
+from controllers.motion import Celebration, Motion, SmoothTurn, Spin, Straight
+from controllers.odometry import Odometry
+from controllers.sensing import WallSensing
+from controllers.steering import Steering
+
+
+class Layers:
+    """The layers below the planner, driven from the kinematic mouse's readings."""
+
+    def __init__(self, maze, **config):
+        self.config = FirmwareConfig(geometry=geometry(maze), **config)
+        self.mouse = KinematicMouse(maze)
+        self.odometry = Odometry(self.config.geometry)
+        self.sensing = WallSensing(self.config)
+        steering = Steering(self.config, self.odometry, self.sensing)
+        self.motion = Motion(self.config, self.odometry, self.sensing, steering)
+        self.readings = self.mouse.readings()
+        self.read()
+
+    def read(self):
+        self.odometry.update(self.readings)
+        self.sensing.update(self.readings)
+
+    def step(self):
+        left, right = self.motion.update(self.readings, self.mouse.dt)
+        self.readings = self.mouse.step(Command(pwm_left=left, pwm_right=right))
+        self.read()
+
+    def run_until_idle(self, seconds=10.0):
+        for _ in range(round(seconds / self.mouse.dt)):
+            if self.motion.idle:
+                return
+            self.step()
+        raise AssertionError("the moves did not end")
+
+
+def test_a_straight_stops_on_its_mark():
+    layers = Layers(open_maze(3, 5))
+    layers.motion.run(Straight(70, 600.0, end_m=2 * CELL))
+    layers.run_until_idle()
+    mouse = layers.mouse
+    for _ in range(100):  # idle: the motors stay off while the wheels come to rest
+        layers.step()
+    assert layers.motion.update(layers.readings, 0.002) == (0, 0)
+    assert mouse.y == pytest.approx(2.5 * CELL, abs=0.002)  # two cells on, at the centre
+    assert mouse.x == pytest.approx(0.5 * CELL, abs=0.002)  # on the centre line
+
+
+@pytest.mark.parametrize("turn, heading, yaw_deg", [(1, 1, 0.0), (3, 3, 180.0),
+                                                      (2, 2, -90.0)])
+def test_a_spin_turns_in_place_to_the_cardinal_heading(turn, heading, yaw_deg):
+    layers = Layers(open_maze(3, 3))
+    layers.motion.run(Spin(turn))
+    layers.run_until_idle()
+    mouse = layers.mouse
+    assert layers.odometry.heading == heading
+    error = math.remainder(mouse.yaw - math.radians(yaw_deg), 2 * math.pi)
+    assert abs(math.degrees(error)) < 1.5
+    assert math.hypot(mouse.x - 0.5 * CELL, mouse.y - 0.5 * CELL) < 0.002  # in place
+    assert layers.motion.stats.spins_timed == 1 and 0.1 < layers.motion.stats.longest_spin_s < 1
+
+
+def test_queued_moves_run_in_order():
+    layers = Layers(open_maze(3, 3))
+    layers.motion.run(Spin(1), Straight(70, 600.0, end_m=CELL))
+    assert isinstance(layers.motion.current, Spin) and len(layers.motion.queue) == 1
+    layers.run_until_idle()
+    mouse = layers.mouse
+    assert layers.odometry.heading == 1  # east, one cell on
+    assert mouse.x == pytest.approx(1.5 * CELL, abs=0.003)
+    assert mouse.y == pytest.approx(0.5 * CELL, abs=0.003)
+
+
+def test_a_smooth_turn_at_speed_ends_on_the_new_centre_line():
+    layers = Layers(open_maze(3, 3))
+    layers.motion.run(Straight(70, 600.0, end_m=CELL, into_turn=True), SmoothTurn(1),
+                      Straight(70, 600.0, end_m=CELL))
+    slowest = math.inf
+    while not layers.motion.idle and layers.mouse.t < 10:
+        if isinstance(layers.motion.current, SmoothTurn):
+            slowest = min(slowest, (layers.mouse.w[0] + layers.mouse.w[1]) / 2 * 0.016)
+        layers.step()
+    mouse = layers.mouse
+    assert slowest > 0.2  # m/s: no stop in the turn
+    assert layers.odometry.heading == 1
+    # north one cell, round the corner, east one cell: the centre of (1, 1)
+    assert mouse.x == pytest.approx(1.5 * CELL, abs=0.004)
+    assert mouse.y == pytest.approx(1.5 * CELL, abs=0.004)
+    assert abs(math.degrees(math.remainder(mouse.yaw, 2 * math.pi))) < 3.0
+    assert layers.motion.stats.longest_arc_s > 0
+
+
+@pytest.mark.parametrize("turn, expected_ahead", [(3, 0.010), (1, -0.010), (2, 0.0)])
+def test_a_quarter_turn_carries_the_lateral_offset_into_the_next_straight(turn, expected_ahead):
+    layers = Layers(open_maze(3, 3))
+    first_boundary = CELL / 2 + FirmwareConfig().sense_offset_cells * CELL
+    layers.odometry.lateral.offset_m = 0.010  # 10 mm left of the corridor's centre line
+    layers.motion.run(Spin(turn), Straight(70, 600.0, end_m=CELL))
+    while isinstance(layers.motion.current, Spin):
+        layers.step()
+    straight = layers.motion.current
+    # turning left, left of the line is ahead along the new corridor; right, behind
+    assert straight.next_sense_m == pytest.approx(first_boundary - expected_ahead)
+    assert straight.stop_m == pytest.approx(CELL - expected_ahead)
+
+
+def test_an_open_straight_stops_where_it_is_told():
+    layers = Layers(open_maze(3, 5))
+    layers.motion.run(Straight(70, 600.0))
+    for _ in range(100):
+        layers.step()
+    assert layers.motion.current.stop_m is None and layers.mouse.w[0] > 5
+    layers.motion.stop_at(1.5 * CELL)
+    layers.run_until_idle()
+    assert layers.mouse.y == pytest.approx(2.0 * CELL, abs=0.002)
+
+
+def test_a_celebration_spins_for_its_time_and_ends_on_a_whole_turn():
+    layers = Layers(open_maze(3, 3))
+    layers.motion.run(Celebration(seconds=2.0))
+    layers.run_until_idle(seconds=10)
+    mouse = layers.mouse
+    assert mouse.t > 2.0
+    assert abs(math.degrees(math.remainder(mouse.yaw - math.pi / 2, 2 * math.pi))) < 2.0
+    assert mouse.yaw - math.pi / 2 > 2 * math.pi  # it spun at least a whole turn
+    assert layers.odometry.heading == 0 and layers.motion.stats.spins_timed == 0
+
+
+def test_clear_stops_the_motors():
+    layers = Layers(open_maze(3, 3))
+    layers.motion.run(Straight(70, 600.0), Spin(1))
+    layers.step()
+    layers.motion.clear()
+    assert layers.motion.idle and not layers.motion.queue
+    assert layers.motion.update(layers.readings, 0.002) == (0, 0)

@@ -1,0 +1,76 @@
+"""Odometry: heading and distance from the counts, the cardinal heading, the lateral
+offset ranged and dead-reckoned. Expected values from the geometry, computed here."""
+
+import math
+
+import pytest
+
+from controllers.config import Geometry
+from controllers.hal import Readings
+from controllers.odometry import Odometry
+
+GEO = Geometry()
+M_PER_COUNT = 2 * math.pi * 0.016 / 240  # 16 mm wheel, 240 counts a turn
+
+
+def readings(t_ms, left, right):
+    return Readings(t_ms=t_ms, tof_mm={}, encoders=(left, right))
+
+
+def test_the_count_difference_turns_the_mouse_and_the_mean_drives_it():
+    odo = Odometry(GEO)
+    odo.update(readings(10, -100, 100))
+    # each wheel 100 counts on a 37 mm lever arm
+    assert odo.theta == pytest.approx(100 * M_PER_COUNT / 0.037)
+    assert odo.t == 0.010 and odo.travelled((0, 0)) == 0.0
+    odo.update(readings(20, 400, 600))
+    assert odo.travelled((-100, 100)) == pytest.approx(500 * M_PER_COUNT)
+    assert odo.theta == pytest.approx(100 * M_PER_COUNT / 0.037)  # both moved 500
+
+
+def test_the_cardinal_heading_is_the_nearest_turn_of_it():
+    odo = Odometry(GEO)
+    odo.theta = 2 * math.pi + 0.1  # a whole turn left, and a little
+    assert odo.cardinal(0) == pytest.approx(2 * math.pi)
+    assert odo.cardinal(1) == pytest.approx(2 * math.pi - math.pi / 2)  # east is clockwise
+    assert odo.heading_error() == pytest.approx(0.1)
+    odo.trust_heading(0.25)
+    assert odo.heading_error() == pytest.approx(0.075)
+    odo.turned(3)
+    assert odo.heading == 3
+
+
+def test_the_lateral_offset_is_dead_reckoned_and_a_ranging_past_a_post_is_ignored():
+    odo = Odometry(GEO)
+    cell = GEO.cell_m
+    lateral = odo.lateral
+    lateral.range(0.030, both_walls=False)  # one wall, far off the line: a post
+    assert lateral.offset_m is None
+    lateral.range(0.004, both_walls=False)
+    assert lateral.offset_m == pytest.approx(0.004)  # the first plausible ranging
+    lateral.range(0.030, both_walls=False)  # one wall, 26 mm off the estimate: a post
+    assert lateral.offset_m == pytest.approx(0.004)
+    lateral.range(0.008, both_walls=False)  # close: averaged in
+    assert lateral.offset_m == pytest.approx(0.006)
+    lateral.range(0.020, both_walls=True)  # both walls: taken as it is
+    assert lateral.offset_m == pytest.approx(0.020)
+    lateral.range(0.2 * cell + 0.001, both_walls=True)  # beyond any real offset
+    assert lateral.offset_m == pytest.approx(0.020)
+    # heading 2 degrees left of the corridor for 100 mm: 3.5 mm further left
+    odo.theta = odo.cardinal(odo.heading) + math.radians(2)
+    lateral.start_straight()
+    lateral.dead_reckon(0.100)
+    assert lateral.offset_m == pytest.approx(0.020 + 0.1 * math.sin(math.radians(2)))
+    # two cells on without a ranging, the estimate is dropped
+    lateral.dead_reckon(0.100 + 2 * cell)
+    assert lateral.offset_m is None
+
+
+@pytest.mark.parametrize("turn, ahead", [(3, 0.010), (1, -0.010), (2, 0.0)])
+def test_a_turn_turns_the_offset_into_distance_along_the_new_corridor(turn, ahead):
+    odo = Odometry(GEO)
+    odo.lateral.offset_m = 0.010  # 10 mm left of the line
+    assert odo.lateral.ahead_after_turn(turn) == pytest.approx(ahead)
+    assert odo.lateral.offset_m is None  # forgotten: the new corridor has its own line
+    odo.lateral.offset_m = 0.5  # beyond any real offset: clipped to 0.2 cells
+    assert abs(odo.lateral.ahead_after_turn(turn)) <= 0.2 * GEO.cell_m + 1e-12

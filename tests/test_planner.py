@@ -1,0 +1,130 @@
+"""The planner and the proof's time budget: legs, decisions, the speedrun's moves."""
+
+import math
+
+import pytest
+from kinematic import KinematicMouse, geometry
+
+from controllers.budget import TimeBudget
+from controllers.config import FirmwareConfig, Geometry
+from controllers.firmware import DONE, FAILED, RACE, WAIT, MouseFirmware
+from controllers.hal import EXPLORE, RETURN
+from controllers.motion import MotionStats, SmoothTurn, Spin, Straight
+from controllers.odometry import Odometry
+from controllers.planner import ARRIVED, Planner
+from controllers.wallmap import EAST, NORTH, WallMap, straight_runs
+from mousesim import mazegen
+
+L_PATH = [(0, 0), (0, 1), (0, 2), (1, 2)]
+"""North two cells, then east one."""
+
+
+def planner(strategy="proven", turn_size_m=0.054, **geometry):
+    config = FirmwareConfig(strategy=strategy, geometry=Geometry(**geometry))
+    walls = WallMap(config.geometry.maze_width, config.geometry.maze_height)
+    odometry = Odometry(config.geometry)
+    return Planner(config, walls, odometry, MotionStats(), turn_size_m), walls, odometry
+
+
+def test_straight_runs_of_a_path():
+    assert straight_runs(L_PATH) == [(NORTH, 2), (EAST, 1)]
+    assert straight_runs([(0, 0)]) == []
+
+
+def test_the_first_leg_heads_for_the_goal_optimistically():
+    p, walls, odo = planner(maze_width=3, maze_height=3, goals=((2, 2),))
+    assert p.next_direction() == NORTH  # unknown walls open: straight on wins a tie
+    assert p.phase == EXPLORE and p.flood[0][0] == 4
+    walls.set_wall((0, 0), NORTH, True)
+    assert p.next_direction() == EAST
+    odo.cell = (2, 2)
+    assert p.next_direction() == ARRIVED
+    leg = p.end_leg()
+    assert leg.target == "goal" and p.leg.target == "proof"
+
+
+def test_the_return_leg_trusts_only_walls_seen_open():
+    p, walls, odo = planner(strategy="revised", maze_width=2, maze_height=1, goals=((1, 0),))
+    p.end_leg()  # at the goal; now home, optimistic for the revised strategy
+    odo.cell, odo.heading = (1, 0), 3
+    assert p.next_direction() == 3 and p.phase == RETURN
+    p, walls, odo = planner(strategy="as-raced", maze_width=2, maze_height=1, goals=((1, 0),))
+    p.end_leg()
+    odo.cell = (1, 0)
+    assert p.next_direction() is None  # pessimistic: the way home was never seen open
+    walls.set_wall((1, 0), 3, False)
+    assert p.next_direction() == 3
+
+
+def test_turns_are_logged_with_their_cell_while_exploring():
+    p, _, odo = planner()
+    odo.cell = (2, 3)
+    p.log_turn(1)
+    p.phase = RACE
+    p.log_turn(3)  # not while racing
+    assert p.turn_log == [((2, 3), "right")]
+    assert p.turn_log_snapshot() == (((2, 3), "right"),)
+    assert p.turn_log_snapshot() is p.turn_log_snapshot()
+
+
+def test_the_speedrun_is_straights_into_smooth_turns():
+    p, _, _ = planner()
+    moves = p.speedrun_moves(L_PATH)
+    assert [type(m) for m in moves] == [Straight, SmoothTurn, Straight]
+    first, turn, last = moves
+    assert first.end_m == pytest.approx(2 * 0.18) and first.into_turn and not first.search
+    assert turn.turn == 1  # right, from north to east
+    assert last.end_m == pytest.approx(0.18) and not last.into_turn
+    assert first.max_pwm == FirmwareConfig().speedrun_pwm
+
+
+def test_without_smooth_turns_the_speedrun_stops_and_spins():
+    p, _, odo = planner(turn_size_m=0.0)
+    odo.heading = EAST  # facing the wrong way at the start: a spin first
+    moves = p.speedrun_moves(L_PATH)
+    assert [type(m) for m in moves] == [Spin, Straight, Spin, Straight]
+    assert [m.turn for m in moves if isinstance(m, Spin)] == [3, 1]
+
+
+def test_the_budget_gives_way_only_near_the_contest_time():
+    config = FirmwareConfig(geometry=Geometry(maze_width=4, maze_height=1, goals=((3, 0),)))
+    walls = WallMap(4, 1)
+    for x in range(3):
+        walls.set_wall((x, 0), EAST, False)
+    budget = TimeBudget(config, walls, MotionStats(), 0.054)
+    run = budget.speedrun_estimate([(0, 0), (1, 0), (2, 0), (3, 0)])
+    assert run > 0.54 / 0.8  # 540 mm can't be raced faster than at the mouse's top speed
+    # after 20 moves at t seconds the pace is t / 20 a cell; home is 3 moves from (3, 0),
+    # budgeted as 4 with a 15% margin, plus the speedrun and 10 s to spare
+    threshold = (600.0 - run - 10.0) / (1 + 4 * 1.15 / 20)
+    assert not budget.out_of_time(threshold - 1.0, (3, 0), 20)
+    assert budget.out_of_time(threshold + 1.0, (3, 0), 20)
+    assert not budget.out_of_time(590.0, (3, 0), 5)  # too few moves to know the pace
+
+
+def test_the_speedrun_turns_smoothly_and_the_budget_prices_it_long():
+    maze = mazegen.generate(7, 6, 6)
+    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze)))
+    mouse = KinematicMouse(maze)
+    readings = mouse.readings()
+    race_start, estimate, slowest_turning = None, None, math.inf
+    for _ in range(400_000):
+        command = firmware.loop(readings)
+        t = firmware.telemetry()
+        if t.phase == WAIT and mouse.button_until < mouse.t - 1:
+            mouse.button_until = mouse.t + 0.05
+        if t.phase == RACE:
+            if race_start is None:
+                race_start = mouse.t
+                path = list(t.planned_path)
+                estimate = firmware.planner.budget.speedrun_estimate(path)
+            if t.sub_state == "srTurning":
+                slowest_turning = min(slowest_turning, (mouse.w[0] + mouse.w[1]) / 2 * 0.016)
+        if t.phase in (DONE, FAILED):
+            break
+        readings = mouse.step(command)
+    assert t.phase == DONE and mouse.cell in maze.goals
+    assert len(straight_runs(path)) > 1, "the path has turns"
+    assert slowest_turning > 0.2  # m/s: no stop and spin between the runs
+    took = mouse.t - race_start
+    assert took < estimate < 1.4 * took  # the proof's budget errs a little long

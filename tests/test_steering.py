@@ -1,0 +1,74 @@
+"""Steering on a straight: the wall-centering PID and the encoder PID."""
+
+import pytest
+from kinematic import KinematicMouse, geometry
+
+from controllers.config import FirmwareConfig
+from controllers.firmware import MouseFirmware
+from controllers.hal import Readings
+from controllers.odometry import Odometry
+from controllers.sensing import WallSensing
+from controllers.steering import Steering
+from mousesim.maze import EAST, NORTH, SOUTH, WEST, Maze
+
+
+def steering():
+    config = FirmwareConfig()
+    odometry = Odometry(config.geometry)
+    s = Steering(config, odometry, WallSensing(config))
+    s.start_straight()
+    return s, odometry
+
+
+@pytest.mark.parametrize("left, right", [(50, 62), (62, 50), (56, 56)])
+def test_the_wall_pid_steers_back_to_the_centre_line(left, right):
+    s, _ = steering()
+    r = Readings(t_ms=0, tof_mm={"left": left, "right": right}, encoders=(0, 0))
+    steer = s.update(r, 0.002, 0, 0.4, lambda: True)
+    # left of the line (left wall nearer) it steers right (negative), kp times the offset
+    left_of_line_m = (right - left) / 2 / 1000
+    assert steer == pytest.approx(-900.0 * left_of_line_m)
+
+
+def test_the_wall_pids_output_shrinks_above_its_speed():
+    slow, _ = steering()
+    fast, _ = steering()
+    r = Readings(t_ms=0, tof_mm={"left": 53, "right": 59}, encoders=(0, 0))
+    at_search = slow.update(r, 0.002, 0, 0.4, lambda: True)
+    at_twice = fast.update(r, 0.002, 0, 0.8, lambda: True)
+    assert at_twice == pytest.approx(at_search / 2)
+
+
+def test_without_walls_the_encoder_pid_holds_the_heading():
+    s, odometry = steering()
+    r = Readings(t_ms=0, tof_mm={"left": 8190, "right": 8190}, encoders=(0, 0))
+    # the right wheel 4 counts ahead: the mouse has turned left, so it steers right
+    assert s.update(r, 0.002, 4, 0.4, lambda: True) < 0
+    assert s.enc_pid.error == pytest.approx(-4)
+
+
+def test_where_the_side_walls_end_the_mouse_straightens_up():
+    """The wall PID steers the mouse back to the centre line; where the walls end,
+    the encoder PID must bring it back to the corridor's heading, not hold the
+    angle it was steering at (which would carry it sideways across the open maze)."""
+    width, height = 3, 7
+
+    def walls(c, d):  # a wall on the start cell's left, open floor beyond
+        boundary = ((d == WEST and c[0] == 0) or (d == EAST and c[0] == width - 1)
+                    or (d == SOUTH and c[1] == 0) or (d == NORTH and c[1] == height - 1))
+        return boundary or (c == (1, 0) and d == WEST)
+
+    maze = Maze.from_cell_walls(width, height, walls, start=(1, 0), goals=((1, height - 1),))
+    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze)))
+    cell = geometry(maze).cell_m
+    mouse = KinematicMouse(maze)
+    mouse.x = 1.5 * cell + 0.015  # 15 mm right of the centre line: the wall PID turns it left
+    readings, track = mouse.readings(), {}
+    while mouse.y < 5.0 * cell and mouse.t < 20:
+        readings = mouse.step(firmware.loop(readings))
+        for mark in (2.5, 4.5):
+            if mark not in track and mouse.y >= mark * cell:
+                track[mark] = mouse.x
+    assert set(track) == {2.5, 4.5}
+    # over two open cells the mouse holds its line to within 3 mm
+    assert abs(track[4.5] - track[2.5]) < 0.003
