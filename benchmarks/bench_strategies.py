@@ -22,6 +22,7 @@ from _common import machine, write_section  # noqa: E402
 
 from mousesim import batch, mazegen  # noqa: E402
 from mousesim import maze as mazes  # noqa: E402
+from mousesim.batch import pct  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared" / "mazes"
@@ -55,10 +56,6 @@ def run(label: str, files, strategy: str) -> dict:
     print(file=sys.stderr)
     (OUT / f"strategies-{label}-{strategy}.json").write_text(json.dumps(reports, indent=1))
     return batch.summary(reports)
-
-
-def pct(v):
-    return "-" if v is None else f"{100 * v:.1f}%"
 
 
 def main() -> None:

@@ -80,6 +80,8 @@ class MouseFirmware:
         self._last_t: float | None = None
         self._first_loop = True
         self._oled: tuple[str, ...] = ()
+        self._oled_key: tuple | None = None
+        """What the OLED lines were made of, last time."""
 
     # -- the FSM state -----------------------------------------------------------
 
@@ -136,7 +138,13 @@ class MouseFirmware:
         return dt if dt > 0 else FIRST_PERIOD_S
 
     def oled_lines(self) -> tuple[str, ...]:
+        """State, cardinal direction, goal found, and the message if there is one."""
         state = self.state
+        key = (state, self.motion.current.__class__, self.odometry.heading, self.goal_reached,
+               self.message)
+        if key == self._oled_key:  # the common case: the same lines as last period
+            return self._oled
+        self._oled_key = key
         state = state if state != SPEEDRUN else f"{SPEEDRUN} {self.sr_state}"
         lines = (state, f"dir {HEADING_NAMES[self.odometry.heading]}",
                  "goal: found" if self.goal_reached else "goal: not yet")
@@ -291,12 +299,21 @@ class MouseFirmware:
     # -- telemetry ---------------------------------------------------------------------
 
     def telemetry(self) -> Telemetry:
-        odo, planner = self.odometry, self.planner
-        steering = self.steering
+        odo, planner, steering = self.odometry, self.planner, self.steering
+        move, phase = self.motion.current, planner.phase
+        # the state properties, inlined: the runner asks every control period
+        state = sub_state = ""
+        if move is None:
+            state = IDLE
+        elif phase == RACE:
+            state = SPEEDRUN
+            sub_state = SR_DRIVING if move.__class__ is Straight else SR_TURNING
+        else:
+            state = DRIVE if move.__class__ is Straight else ROTATE
         return Telemetry(
-            state=self.state,
-            sub_state=self.sr_state,
-            phase=planner.phase,
+            state=state,
+            sub_state=sub_state,
+            phase=phase,
             heading=HEADING_NAMES[odo.heading],
             cell=odo.cell,
             heading_rad=odo.theta,
@@ -305,7 +322,8 @@ class MouseFirmware:
             walls=self.walls.snapshot(),
             visited=self.walls.visited_snapshot(),
             flood=planner.flood_snapshot(),
-            pid={"wall": steering.wall_pid.terms(), "encoder": steering.enc_pid.terms()},
+            pid_wall=steering.wall_pid.snapshot(),
+            pid_encoder=steering.enc_pid.snapshot(),
             planned_path=planner.planned_path,
             strategy=self.config.strategy,
             leg=planner.leg_index,

@@ -8,8 +8,8 @@ SI units; nothing on this side carries ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
 
 PWM_MAX = 255
 """Largest ``analogWrite`` duty; the sign of a motor command is its direction."""
@@ -49,6 +49,10 @@ class Command:
     """Lines on the OLED screen."""
 
     def __post_init__(self) -> None:
+        left, right = self.pwm_left, self.pwm_right
+        if (isinstance(left, int) and isinstance(right, int)
+                and -PWM_MAX <= left <= PWM_MAX and -PWM_MAX <= right <= PWM_MAX):
+            return  # the common case, every control period, checked in one go
         for name in ("pwm_left", "pwm_right"):
             value = getattr(self, name)
             if not isinstance(value, int) or not -PWM_MAX <= value <= PWM_MAX:
@@ -69,13 +73,13 @@ UNREACHABLE = 1 << 20
 """The flood value of a cell with no route to the targets."""
 
 
-@dataclass(frozen=True, kw_only=True)
-class Telemetry:
+class Telemetry(NamedTuple):
     """A read-only snapshot of the firmware's state, for observers (runner, recorder).
 
-    The snapshots inside (walls, visited cells, flood, path, turn log) are immutable
-    and shared between snapshots until they change, so that an observer can tell a
-    change by identity."""
+    Made every control period, so an immutable named tuple (cheaper to build than a
+    frozen dataclass). The snapshots inside (walls, visited cells, flood, PID terms,
+    path, turn log) are immutable too, and the same objects until they change, so
+    that an observer can tell a change by identity."""
 
     state: str = IDLE
     sub_state: str = ""
@@ -100,8 +104,10 @@ class Telemetry:
     flood: Any = None
     """Flood distance per cell (``flood[x][y]``, UNREACHABLE where there is no route),
     as the firmware last computed it for a decision; None before the first."""
-    pid: dict[str, dict[str, float]] = field(default_factory=dict)
-    """Per PID (``wall``, ``encoder``): error, p, i, d, output."""
+    pid_wall: Any = None
+    """The wall-centering PID's last error, p, i, d and output (a ``PIDTerms``)."""
+    pid_encoder: Any = None
+    """The encoder PID's last error, p, i, d and output (a ``PIDTerms``)."""
     planned_path: tuple[tuple[int, int], ...] = ()
     """The speedrun's path (cells from the start), once planned."""
     strategy: str = ""

@@ -4,6 +4,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
+
+
+class PIDTerms(NamedTuple):
+    """One update's error and terms (output units but the error)."""
+
+    error: float = 0.0
+    p: float = 0.0
+    i: float = 0.0
+    d: float = 0.0
+    output: float = 0.0
 
 
 @dataclass
@@ -33,6 +44,7 @@ class PID:
         self.integral = 0.0
         self._last_measurement: float | None = None
         self.error = self.p = self.i = self.d = self.output = 0.0
+        self._snapshot: PIDTerms | None = None
 
     def update(self, setpoint: float, measurement: float, dt: float) -> float:
         if dt <= 0:
@@ -52,8 +64,16 @@ class PID:
             self.integral = candidate
         output = max(-self.output_limit, min(self.output_limit, p + self.integral + d))
         self.error, self.p, self.i, self.d, self.output = error, p, self.integral, d, output
+        self._snapshot = None
         return output
 
+    def snapshot(self) -> PIDTerms:
+        """The last update's error and terms, for telemetry: the same object until the
+        next update or reset."""
+        if self._snapshot is None:
+            self._snapshot = PIDTerms(self.error, self.p, self.i, self.d, self.output)
+        return self._snapshot
+
     def terms(self) -> dict[str, float]:
-        """The last update's error and terms, for telemetry."""
-        return {"error": self.error, "p": self.p, "i": self.i, "d": self.d, "output": self.output}
+        """The last update's error and terms by name."""
+        return self.snapshot()._asdict()

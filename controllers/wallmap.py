@@ -87,15 +87,26 @@ class WallMap:
             if self.contains(t) and dist[t[0]][t[1]] == UNREACHABLE:
                 dist[t[0]][t[1]] = 0
                 queue.append(t)
+        # is_open() inlined on the wall arrays: the flood runs at every decision, and a
+        # call per neighbour would be most of its time
+        horizontal, vertical = self.horizontal, self.vertical
+        passable = (False, None) if optimistic else (False,)
         while queue:
-            cell = queue.popleft()
-            here = dist[cell[0]][cell[1]] + 1
-            for d in range(4):
-                if self.is_open(cell, d, optimistic):
-                    nx, ny = step(cell, d)
-                    if dist[nx][ny] > here:
-                        dist[nx][ny] = here
-                        queue.append((nx, ny))
+            x, y = queue.popleft()
+            here = dist[x][y] + 1
+            column = dist[x]
+            if horizontal[y + 1][x] in passable and column[y + 1] > here:  # north
+                column[y + 1] = here
+                queue.append((x, y + 1))
+            if vertical[x + 1][y] in passable and dist[x + 1][y] > here:  # east
+                dist[x + 1][y] = here
+                queue.append((x + 1, y))
+            if horizontal[y][x] in passable and column[y - 1] > here:  # south
+                column[y - 1] = here
+                queue.append((x, y - 1))
+            if vertical[x][y] in passable and dist[x - 1][y] > here:  # west
+                dist[x - 1][y] = here
+                queue.append((x - 1, y))
         return dist
 
     def best_direction(self, cell: Cell, heading: int, flood: list[list[int]],

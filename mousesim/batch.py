@@ -124,10 +124,12 @@ def to_csv(reports: list[dict]) -> str:
     return out.getvalue()
 
 
-def format_summary(s: dict) -> str:
-    def pct(v):
-        return "-" if v is None else f"{100 * v:.1f}%"
+def pct(rate: float | None) -> str:
+    """A rate as a percentage with one decimal, "-" where there is none."""
+    return "-" if rate is None else f"{100 * rate:.1f}%"
 
+
+def format_summary(s: dict) -> str:
     rows = [
         ("runs", str(s["runs"])),
         ("success", pct(s["success_rate"])),

@@ -187,11 +187,11 @@ class Mission:
                 if here != cell:
                     cell = here
                     self._on_cell(cell)
+                now = sim.time_s
                 telemetry = self.telemetry = firmware.telemetry()
-                self._on_phase(telemetry, sim)
+                self._on_phase(telemetry, now)
                 if self.observer:
                     self.observer.step(sim, telemetry, readings, command)
-                now = sim.time_s
                 if progress is not None and now >= next_progress:
                     progress(self.phase, now)
                     next_progress = now + 1.0
@@ -223,8 +223,8 @@ class Mission:
                 self._reached_goal = True
                 self._speedrun_end_s = self.sim.time_s
 
-    def _on_phase(self, telemetry: Telemetry, sim: Simulator) -> None:
-        now = sim.time_s
+    def _on_phase(self, telemetry: Telemetry, now: float) -> None:
+        sim = self.sim
         phase = telemetry.phase
         if phase == FAILED:
             message = telemetry.message or "failed"

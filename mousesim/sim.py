@@ -195,6 +195,7 @@ class Simulator:
         self.wheel_radius = float(model.geom("wheel_left_tyre").size[0])
         self.track = float(abs(model.body("wheel_left").pos[1] - model.body("wheel_right").pos[1]))
         self.counts_per_wheel_rev = config.encoder_counts_per_rev * self.gear
+        self._counts_per_rad = self.counts_per_wheel_rev / (2 * math.pi)
         # Seeded imperfections, drawn once per run.
         self.motor_factors = tuple(
             float(1.0 + config.motor_mismatch * self._rng.standard_normal()) for _ in range(2))
@@ -216,6 +217,8 @@ class Simulator:
         self._tof_sites = [model.site(f"tof_{n}").id for n in self.tof_names]
         self._tof_parts = [config.tof.part(n) for n in self.tof_names]
         self._tof_next = [float(self._rng.uniform(0, p.update_period_s)) for p in self._tof_parts]
+        self._tof_due = min(self._tof_next)
+        """The time of the next ranging of any part."""
         self._tof_mm = {n: p.out_of_range_mm for n, p in zip(self.tof_names, self._tof_parts)}
         self._tof_true_m = {n: math.nan for n in self.tof_names}
         self._cone = self._cone_directions(config.tof.rays)
@@ -247,9 +250,9 @@ class Simulator:
     def step(self, command: Command) -> Readings:
         """Apply ``command`` for one control period; return the readings at its end."""
         self.command = command
-        scale = self._volts_per_pwm
-        self.data.ctrl[self._actuators] = (scale[0] * command.pwm_left,
-                                           scale[1] * command.pwm_right)
+        scale, ctrl, (left, right) = self._volts_per_pwm, self.data.ctrl, self._actuators
+        ctrl[left] = scale[0] * command.pwm_left
+        ctrl[right] = scale[1] * command.pwm_right
         mujoco.mj_step(self.model, self.data, self.config.steps_per_control)
         self.physics_steps += self.config.steps_per_control
         self._check_warnings()
@@ -259,16 +262,17 @@ class Simulator:
 
     def readings(self) -> Readings:
         """What the firmware sees now."""
+        t = self.data.time
         return Readings(
-            t_ms=round(self.data.time * 1000),
+            t_ms=round(t * 1000),
             tof_mm=dict(self._tof_mm),
             encoders=self.encoder_counts(),
-            button=self.time_s < self.button_until_s,
+            button=t < self.button_until_s,
         )
 
     def encoder_counts(self) -> tuple[int, int]:
         """Quadrature counts of each wheel: the wheel angle at the encoder's resolution."""
-        per_rad = self.counts_per_wheel_rev / (2 * math.pi)
+        per_rad = self._counts_per_rad
         q = self.data.qpos
         return (math.floor(q[self._wheel_qpos[0]] * per_rad + 1e-9),
                 math.floor(q[self._wheel_qpos[1]] * per_rad + 1e-9))
@@ -276,8 +280,12 @@ class Simulator:
     _BAD = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
             int(mujoco.mjtWarning.mjWARN_BADQPOS))
 
+    _BAD_INDEX = np.array(_BAD)
+
     def _check_warnings(self) -> None:
         counts = self.data.warning.number
+        if not counts[self._BAD_INDEX].any():
+            return  # the common case, every control period, in one look
         for kind in self._BAD:
             if counts[kind]:
                 name = mujoco.mjtWarning(kind).name
@@ -325,7 +333,9 @@ class Simulator:
         return best
 
     def _update_tof(self, force: bool = False) -> None:
-        now = self.time_s
+        now = self.data.time
+        if not force and now < self._tof_due:
+            return  # most periods: every part holds its last reading
         tof = self.config.tof
         for i, (name, part) in enumerate(zip(self.tof_names, self._tof_parts)):
             if not force and now < self._tof_next[i]:
@@ -334,6 +344,7 @@ class Simulator:
             true = self._true_range(i)
             self._tof_true_m[name] = true
             self._tof_mm[name] = self._tof_model(true, part, tof)
+        self._tof_due = min(self._tof_next)
 
     def _tof_model(self, true_m: float, part: ToFPart, tof: ToFConfig) -> int:
         """What the part reports (mm) for a true distance (m)."""

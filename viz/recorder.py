@@ -327,8 +327,7 @@ class Recorder:
             tof.append(math.nan if out_of_range else mm)
         sample = (sim.time_s, pos, _quat_xyzw(data.xquat[self._mouse_body]), rays, colors, tof,
                   readings.encoders, truth.wheel_speed, truth.speed,
-                  list(telemetry.pid["wall"].values()),
-                  list(telemetry.pid["encoder"].values()))
+                  telemetry.pid_wall, telemetry.pid_encoder)
         self._samples.append(sample)
         self._trail.append([float(pos[0]), float(pos[1]), 0.002])
 
