@@ -310,25 +310,12 @@ class MouseFirmware:
             sub_state = SR_DRIVING if move.__class__ is Straight else SR_TURNING
         else:
             state = DRIVE if move.__class__ is Straight else ROTATE
+        # positional, in the order of Telemetry's fields: the keyword form costs twice
+        # as much, and this runs every control period
         return Telemetry(
-            state=state,
-            sub_state=sub_state,
-            phase=phase,
-            heading=HEADING_NAMES[odo.heading],
-            cell=odo.cell,
-            heading_rad=odo.theta,
-            lateral_m=odo.lateral.offset_m,
-            goal_found=self.goal_reached,
-            walls=self.walls.snapshot(),
-            visited=self.walls.visited_snapshot(),
-            flood=planner.flood_snapshot(),
-            pid_wall=steering.wall_pid.snapshot(),
-            pid_encoder=steering.enc_pid.snapshot(),
-            planned_path=planner.planned_path,
-            strategy=self.config.strategy,
-            leg=planner.leg_index,
-            proof_given_up=planner.proof_given_up,
-            turn_log=planner.turn_log_snapshot(),
-            message=self.message,
-            oled=self._oled,
-        )
+            state, sub_state, phase, HEADING_NAMES[odo.heading], odo.cell, odo.theta,
+            odo.lateral.offset_m, self.goal_reached, self.walls.snapshot(),
+            self.walls.visited_snapshot(), planner.flood_snapshot(),
+            steering.wall_pid.snapshot(), steering.enc_pid.snapshot(), planner.planned_path,
+            self.config.strategy, planner.leg_index, planner.proof_given_up,
+            planner.turn_log_snapshot(), self.message, self._oled)

@@ -8,7 +8,6 @@ SI units; nothing on this side carries ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
 PWM_MAX = 255
@@ -19,8 +18,11 @@ TOF_OUT_OF_RANGE_MM = {"vl53l0x": 8190, "vl6180x": 255}
 it: the VL53L0X's 8190 "out of range", the VL6180X's saturated 255)."""
 
 
-@dataclass(frozen=True, kw_only=True)
-class Readings:
+# The records that cross the boundary every control period are named tuples:
+# immutable like frozen dataclasses, and built in half the time.
+
+
+class Readings(NamedTuple):
     """One control period's sensor readings, as the real mouse sees them."""
 
     t_ms: int
@@ -37,10 +39,7 @@ class Readings:
     """SW41, the speedrun button: True while pressed."""
 
 
-@dataclass(frozen=True, kw_only=True)
-class Command:
-    """What the firmware sets each control period."""
-
+class _CommandFields(NamedTuple):
     pwm_left: int = 0
     """Left motor duty, -255..255 (negative backwards)."""
     pwm_right: int = 0
@@ -48,15 +47,21 @@ class Command:
     oled: tuple[str, ...] = ()
     """Lines on the OLED screen."""
 
-    def __post_init__(self) -> None:
-        left, right = self.pwm_left, self.pwm_right
-        if (isinstance(left, int) and isinstance(right, int)
-                and -PWM_MAX <= left <= PWM_MAX and -PWM_MAX <= right <= PWM_MAX):
-            return  # the common case, every control period, checked in one go
-        for name in ("pwm_left", "pwm_right"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or not -PWM_MAX <= value <= PWM_MAX:
-                raise ValueError(f"{name} must be an int in -255..255, not {value!r}")
+
+class Command(_CommandFields):
+    """What the firmware sets each control period: ``pwm_left``, ``pwm_right`` (duty,
+    -255..255, negative backwards) and ``oled`` (the screen's lines). A duty that is
+    not an int in range is a ValueError."""
+
+    __slots__ = ()
+
+    def __new__(cls, pwm_left: int = 0, pwm_right: int = 0, oled: tuple[str, ...] = ()):
+        if not (isinstance(pwm_left, int) and isinstance(pwm_right, int)
+                and -PWM_MAX <= pwm_left <= PWM_MAX and -PWM_MAX <= pwm_right <= PWM_MAX):
+            for name, value in (("pwm_left", pwm_left), ("pwm_right", pwm_right)):
+                if not isinstance(value, int) or not -PWM_MAX <= value <= PWM_MAX:
+                    raise ValueError(f"{name} must be an int in -255..255, not {value!r}")
+        return tuple.__new__(cls, (pwm_left, pwm_right, oled))
 
 
 IDLE, DRIVE, ROTATE, SPEEDRUN = "IDLE", "DRIVE", "ROTATE", "SPEEDRUN"
@@ -124,7 +129,8 @@ class Telemetry(NamedTuple):
 
 
 class Firmware(Protocol):
-    """The mouse firmware: ``setup`` once, then ``loop`` every control period."""
+    """The mouse firmware: ``setup`` once, then ``loop`` every control period. Observers
+    (the runner, the recorder) read it through ``telemetry()`` only."""
 
     def setup(self, config: Any) -> None: ...
 

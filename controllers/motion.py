@@ -399,4 +399,6 @@ class Motion:
 
 
 def _pwm(value: float) -> int:
-    return int(max(-PWM_MAX, min(PWM_MAX, round(value))))
+    """A duty as the motor driver takes it: a whole number within ±PWM_MAX."""
+    duty = round(value)
+    return PWM_MAX if duty > PWM_MAX else -PWM_MAX if duty < -PWM_MAX else duty

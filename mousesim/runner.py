@@ -17,7 +17,7 @@ from typing import Protocol
 
 from controllers.config import ROLLING_RADIUS_FACTOR, FirmwareConfig, Geometry, HalfSizeFirmware
 from controllers.firmware import MouseFirmware
-from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Telemetry
+from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Firmware, Telemetry
 
 from .maze import Maze
 from .sim import PhysicsWarning, SimConfig, Simulator
@@ -136,7 +136,7 @@ class Mission:
         self.observer = observer
         self.sim = Simulator(maze, config.sim, seed=seed)
         geometry = geometry_for(self.sim, maze, config.run.time_limit_s)
-        self.firmware = MouseFirmware(dataclasses.replace(
+        self.firmware: Firmware = MouseFirmware(dataclasses.replace(
             config.firmware_for(self.sim.scale.name), geometry=geometry))
         self.phase = EXPLORE
         """The mission's phase as the runner sees it (the firmware's PHASES)."""

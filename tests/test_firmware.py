@@ -279,3 +279,28 @@ def test_a_stop_before_a_known_front_wall_is_placed_by_the_front_sensor(radius_e
         if firmware.telemetry().state == ROTATE and mouse.cell == (0, 1):
             stopped_at = mouse.y
     assert stopped_at == pytest.approx(1.5 * 0.18, abs=0.002)
+
+
+def test_each_telemetry_field_is_the_state_it_names():
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = KinematicMouse(maze)
+    readings = mouse.readings()
+    for _ in range(3000):  # six seconds in: driving, with walls, a flood and a turn log
+        readings = mouse.step(firmware.loop(readings))
+    t = firmware.telemetry()
+    odo, planner, steering = firmware.odometry, firmware.planner, firmware.steering
+    assert (t.state, t.sub_state, t.phase) == (firmware.state, firmware.sr_state, planner.phase)
+    assert t.heading == "NESW"[odo.heading] and t.cell == odo.cell
+    assert t.heading_rad == odo.theta and t.lateral_m == odo.lateral.offset_m
+    assert t.goal_found == firmware.goal_reached and t.message == firmware.message
+    assert t.walls == firmware.walls.snapshot() and t.visited == firmware.walls.visited
+    assert t.flood == tuple(map(tuple, planner.flood))
+    assert t.pid_wall == tuple(steering.wall_pid.terms().values())
+    assert t.pid_encoder == tuple(steering.enc_pid.terms().values())
+    assert t.planned_path == planner.planned_path and t.strategy == "proven"
+    assert t.leg == planner.leg_index and t.proof_given_up == planner.proof_given_up
+    assert t.turn_log == tuple(planner.turn_log) and t.oled == firmware.oled_lines()
+    # unchanged parts are the same objects from one snapshot to the next
+    again = firmware.telemetry()
+    assert again.walls is t.walls and again.visited is t.visited and again.flood is t.flood
