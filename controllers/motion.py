@@ -85,6 +85,8 @@ class Straight:
     """At ``end_m`` the next move, a smooth turn, takes over at speed: no stop."""
     search: bool = True
     """A search straight (DRIVE, not SPEEDRUN): its cruise speed is measured."""
+    from_m: float = 0.0
+    """How far past a cell centre it starts (half a cell from a cell boundary)."""
     ref: tuple[int, int] = (0, 0)
     t0: float = 0.0
     stop_m: float | None = None
@@ -102,6 +104,8 @@ class Straight:
         odo, cfg = m.odometry, m.config
         ahead, m.ahead_m = m.ahead_m, 0.0
         self.next_sense_m = cfg.geometry.cell_m / 2 + m.sensing.sense_offset_m - ahead
+        if self.from_m:
+            self.next_sense_m -= self.from_m
         if self.end_m is not None:
             if self.into_turn:
                 self.turn_m = self.end_m - ahead - m.turn_size_m
@@ -210,6 +214,10 @@ class Spin:
     also takes out what heading error the last move left."""
 
     turn: int
+    eighth: int = 0
+    """1: end an eighth of a turn clockwise of that cardinal heading (a diagonal), for
+    planners that turn by 45 degrees; the odometry's cardinal heading is the one
+    ``turn`` reaches."""
     direction: int = 0
     """+1 anticlockwise (left), -1 clockwise (right)."""
     target_counts: float | None = None
@@ -222,11 +230,16 @@ class Spin:
 
     def start(self, m: Motion, handover_pwm: int | None) -> None:
         odo = m.odometry
-        angle = math.remainder(odo.cardinal((odo.heading + self.turn) % 4) - odo.theta,
-                               2 * math.pi)
+        target = odo.cardinal((odo.heading + self.turn) % 4)
+        if self.eighth:
+            target -= self.eighth * math.pi / 4
+        angle = math.remainder(target - odo.theta, 2 * math.pi)
         if self.turn == 2 and angle > 0:  # turn around clockwise, whatever the error
             angle -= 2 * math.pi
-        m.ahead_m = odo.lateral.ahead_after_turn(self.turn)
+        if self.eighth or not self.turn:  # to or from a diagonal: no corridor to line up on
+            odo.lateral.offset_m, m.ahead_m = None, 0.0
+        else:
+            m.ahead_m = odo.lateral.ahead_after_turn(self.turn)
         self._begin(m, 1 if angle > 0 else -1, abs(angle) * odo.counts_per_rad,
                     m.config.turn_pwm)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from . import maze as mazes
 from . import mazegen
@@ -224,6 +225,51 @@ def cmd_run(args) -> int:
     return 0 if report["success"] else 1
 
 
+def cmd_mms(args) -> int:
+    from .mms import MmsSession, ProgramError, run_program
+    from .report import format_mms_summary
+    from .runner import load_config
+
+    program = list(args.program)
+    if program and program[0] == "--":
+        program = program[1:]
+    if not program:
+        raise UsageError("no program: give it after --, e.g. -- python3 floodfill.py")
+    if args.watchdog <= 0:
+        raise UsageError(f"--watchdog must be positive, not {args.watchdog}")
+    if args.cwd is not None and not Path(args.cwd).is_dir():
+        raise UsageError(f"--cwd {args.cwd}: no such folder")
+    maze = mazes.load(args.maze)
+    config = _with_time_limit(load_config(args.config), args.time_limit)
+    check_writable(args.json, args.rrd)
+    observer = None
+    if args.rrd:
+        from viz.recorder import MmsRecorder
+
+        observer = MmsRecorder(args.rrd)
+    session = MmsSession(maze, config, seed=args.seed, walls=args.walls, observer=observer)
+    interrupted = False
+    try:
+        report = run_program(session, program, cwd=args.cwd, watchdog_s=args.watchdog)
+    except ProgramError as error:
+        report = session.report(ended=f"the program could not start: {error}",
+                                program=program)
+        report["failure"] = f"the program could not start: {error}"
+        session.finish(report)
+        if args.json:
+            mazes.write_atomic(args.json, (json.dumps(report, indent=2) + "\n").encode())
+        raise UsageError(str(error)) from None
+    except KeyboardInterrupt as stop:
+        interrupted = True
+        report = stop.args[0]
+    if args.json:
+        mazes.write_atomic(args.json, (json.dumps(report, indent=2) + "\n").encode())
+    print(format_mms_summary(report))
+    if interrupted:
+        return 130
+    return 0 if report["success"] else 1
+
+
 def cmd_batch(args) -> int:
     from tqdm import tqdm
 
@@ -400,6 +446,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rrd-rate", type=float, default=50.0,
                    help="poses and plots per simulated second in the recording (default 50)")
     p.set_defaults(func=cmd_run)
+
+    p = commands.add_parser(
+        "mms", help="run a program written for mms (any language) on the physical mouse",
+        description="Run PROGRAM, an algorithm written for mackorone/mms, on the simulated "
+                    "mouse: its commands are answered by the mouse's sensors and motion in "
+                    "MuJoCo. Exit status 0 when the mouse reached the goal, 1 when not.")
+    p.add_argument("--maze", required=True, help="a maze file (.txt, .num, .maz)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the simulation's imperfections")
+    p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
+    p.add_argument("--walls", choices=("sensed", "truth"), default="sensed",
+                   help="answer wall queries from the mouse's ToF sensors (default) or "
+                        "from the maze file")
+    p.add_argument("--json", help="write the run report here")
+    p.add_argument("--rrd", help="write a Rerun recording of the run here")
+    p.add_argument("--time-limit", type=float, help="simulated seconds (default 600)")
+    p.add_argument("--cwd", help="folder to start the program in")
+    p.add_argument("--watchdog", type=float, default=60.0,
+                   help="wall-clock seconds the program may go without a command (default 60)")
+    p.add_argument("program", nargs=argparse.REMAINDER, metavar="-- PROGRAM [ARGS...]")
+    p.set_defaults(func=cmd_mms)
 
     p = commands.add_parser("batch", help="missions on every maze of files and folders")
     p.add_argument("paths", nargs="+", metavar="PATH")

@@ -35,3 +35,27 @@ def format_summary(report: dict) -> str:
     ]
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"{name:>{width}}  {text}" for name, text in rows)
+
+
+def format_mms_summary(report: dict) -> str:
+    """The summary of an mms run: outcome, moves, crashes and touches, mms's score."""
+    stats = report["stats"]
+    w, h = report["size"]
+    outcome = "SUCCESS: reached the goal" if report["success"] else f"FAILED: {report['failure']}"
+    rows = [
+        ("maze", f"{report['maze'] or '(unnamed)'} ({w}x{h}), walls {report['walls']}, "
+                 f"seed {report['seed']}"),
+        ("outcome", outcome),
+        ("ended", report["ended"]),
+        ("moves", f"{stats['total-distance']:g} cells, {stats['total-turns']:g} turns, "
+                  f"{_fmt(report['distance_m'], ' m', 2)} driven, "
+                  f"top speed {_fmt(report['max_speed_mps'], ' m/s', 2)}"),
+        ("crashes", f"{report['crashes']}, touches {report['touches']}, "
+                    f"sensed wall errors {report['sensed_wall_errors']}"),
+        ("protocol", f"{report['commands']} commands, {report['invalid_commands']} invalid"),
+        ("mms score", f"{stats['score']:g}"),
+        ("time", f"{_fmt(report['sim_time_s'], ' s simulated')} in "
+                 f"{_fmt(report['wall_time_s'], ' s', 1)}"),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:>{width}}  {text}" for name, text in rows)

@@ -110,8 +110,12 @@ class Recorder:
 
     # -- the observer protocol ---------------------------------------------------
 
+    def blueprint(self) -> rrb.Blueprint:
+        """The default layout saved with the recording."""
+        return default_blueprint()
+
     def start(self, sim, telemetry) -> None:
-        blueprint = default_blueprint()
+        blueprint = self.blueprint()
         if self.path is not None:
             self.rec.save(self.path, default_blueprint=blueprint)
         if self.spawn:
@@ -353,6 +357,91 @@ class Recorder:
                                (pid_encoder, "firmware/pid/encoder")):
             send(entity, indexes=times,
                  columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+MMS_COLORS = {
+    "k": [0, 0, 0], "b": [40, 80, 230], "a": [128, 128, 128], "c": [0, 200, 220],
+    "g": [40, 180, 60], "o": [250, 150, 30], "r": [220, 40, 40], "w": [240, 240, 240],
+    "y": [240, 220, 40], "B": [20, 30, 130], "C": [0, 110, 120], "A": [70, 70, 70],
+    "G": [20, 100, 30], "R": [130, 20, 20], "Y": [150, 130, 10],
+}
+"""mms's cell colours by their letter, as RGB."""
+TRANSLUCENT = 110
+"""Alpha of the program's cell colours, so that the walls and the mouse show through."""
+
+
+class MmsRecorder(Recorder):
+    """The recording of an mms run: the physical run as for a mission, plus what mms's
+    window shows (the program's walls, cell colours and texts as layers of the
+    top-down map) and each protocol command with its response on the timeline:
+
+    - ``map/program/walls``, ``map/program/colors``, ``map/program/text``;
+    - ``mms/protocol`` (``command → response``), ``mms/stderr`` (the program's log).
+    """
+
+    def blueprint(self) -> rrb.Blueprint:
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Vertical(
+                    rrb.Spatial3DView(name="maze and mouse", origin="world"),
+                    rrb.Spatial2DView(name="the program's maze, the mouse's walls",
+                                      origin="map"),
+                    row_shares=[1, 1],
+                ),
+                rrb.Vertical(
+                    rrb.TextLogView(name="protocol", origin="mms/protocol"),
+                    rrb.TextLogView(name="program log (stderr)", origin="mms/stderr"),
+                    rrb.TimeSeriesView(name="wall-centering PID", origin="firmware/pid/wall"),
+                    rrb.TimeSeriesView(name="ToF (mm)", origin="mouse/tof"),
+                ),
+                rrb.Vertical(
+                    rrb.TextLogView(name="FSM state", origin="firmware/state"),
+                    rrb.TextDocumentView(name="run report", origin="mission/report"),
+                ),
+                column_shares=[3, 2, 1],
+            ),
+            rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
+            rrb.SelectionPanel(state="collapsed"),
+            rrb.BlueprintPanel(state="collapsed"),
+        )
+
+    def protocol(self, command: str, response: str | None) -> None:
+        if self._closed:
+            return
+        self._time(self._now)
+        text = command if response is None else f"{command} \u2192 {response}"
+        level = "WARN" if response == "crash" else "INFO"
+        self.rec.log("mms/protocol", rr.TextLog(text, level=level))
+
+    def program_log(self, line: str) -> None:
+        if self._closed:
+            return
+        self._time(self._now)
+        self.rec.log("mms/stderr", rr.TextLog(line))
+
+    def program_map(self, drawing) -> None:
+        """The program's walls, colours and texts, logged again at every change."""
+        if self._closed:
+            return
+        self._time(self._now)
+        c = self.cell
+        ends = {0: ((0, 1), (1, 1)), 1: ((1, 0), (1, 1)), 2: ((0, 0), (1, 0)),
+                3: ((0, 0), (0, 1))}
+        segments = [[[(x + a) * c, (y + b) * c] for a, b in ends[d]]
+                    for x, y, d in sorted(drawing.walls)]
+        self.rec.log("map/program/walls", rr.LineStrips2D(segments, colors=[250, 120, 30],
+                                                          radii=0.003))
+        cells = sorted(drawing.colors)
+        self.rec.log("map/program/colors", rr.Boxes2D(
+            centers=[[(x + 0.5) * c, (y + 0.5) * c] for x, y in cells],
+            half_sizes=[[0.45 * c, 0.45 * c]] * len(cells),
+            colors=[MMS_COLORS[drawing.colors[cell]] + [TRANSLUCENT] for cell in cells],
+            draw_order=-1.0))
+        labelled = sorted(drawing.texts)
+        self.rec.log("map/program/text", rr.Points2D(
+            [[(x + 0.5) * c, (y + 0.5) * c] for x, y in labelled],
+            labels=[drawing.texts[cell] for cell in labelled], radii=c * 0.02,
+            colors=[[240, 240, 240]], show_labels=True))
+
 
 def read_back(path: str | Path) -> dict:
     """Entity paths, their archetypes and the last sim_time of a recording (for tests)."""
