@@ -18,3 +18,13 @@ def test_readme_policy_example_runs():
     assert match, out.getvalue()
     assert 40 <= int(match.group(1)) < 60  # stopped short of the wall, not on it
     assert (int(match.group(2)), int(match.group(3))) == (0, 4)  # the end of the start corridor
+
+
+def test_readme_mms_example_runs():
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"```python\n(from mousesim import mazegen, mms\n.*?)```", text,
+                      re.S).group(1)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(block, "README.md", "exec"), {})
+    assert out.getvalue().strip() == "30.0 cells, 0 touches"

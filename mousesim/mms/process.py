@@ -38,14 +38,18 @@ class ProgramError(Exception):
 
 
 def run_program(session: MmsSession, argv: Sequence[str], *, cwd: str | Path | None = None,
-                watchdog_s: float = WATCHDOG_S, echo_stderr: bool = True) -> dict:
-    """Run ``argv`` against ``session`` to its end; the run report."""
+                watchdog_s: float = WATCHDOG_S, echo_stderr: bool = True,
+                max_commands: int = MAX_COMMANDS) -> dict:
+    """Run ``argv`` against ``session`` to its end; the run report. The program runs in
+    a session of its own, so that a Ctrl-C stops the run (and then the program),
+    not the program alone."""
     if not argv:
         raise ProgramError("no program to run")
     try:
         process = subprocess.Popen(
             list(argv), cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True, bufsize=1, errors="replace")
+            stderr=subprocess.PIPE, text=True, bufsize=1, errors="replace",
+            start_new_session=True)
     except OSError as error:
         raise ProgramError(f"{argv[0]}: cannot start: {error.strerror or error}") from None
     lines: queue.Queue[str | None] = queue.Queue()
@@ -55,7 +59,7 @@ def run_program(session: MmsSession, argv: Sequence[str], *, cwd: str | Path | N
     stderr.start()
     ended = "the program exited"
     try:
-        ended = _converse(session, process, lines, watchdog_s)
+        ended = _converse(session, process, lines, watchdog_s, max_commands)
     except KeyboardInterrupt:
         ended = "interrupted"
     finally:
@@ -69,7 +73,7 @@ def run_program(session: MmsSession, argv: Sequence[str], *, cwd: str | Path | N
 
 
 def _converse(session: MmsSession, process: subprocess.Popen, lines: queue.Queue,
-              watchdog_s: float) -> str:
+              watchdog_s: float, max_commands: int) -> str:
     """Answer the program's commands until the run ends; how it ended."""
     while True:
         try:
@@ -78,8 +82,8 @@ def _converse(session: MmsSession, process: subprocess.Popen, lines: queue.Queue
             return f"the program sent nothing for {watchdog_s:g} s and was stopped"
         if line is None:
             return "the program exited"
-        if session.commands >= MAX_COMMANDS:
-            return f"the program sent more than {MAX_COMMANDS} commands and was stopped"
+        if session.commands >= max_commands:
+            return f"the program sent more than {max_commands} commands and was stopped"
         try:
             response = session.execute(line if len(line) <= MAX_LINE else "")
         except StopSession as stop:

@@ -92,6 +92,7 @@ class MmsSession:
         self._wall_start = time.perf_counter()
         self.readings = self.sim.readings()
         self._program_log: deque[str] = deque()
+        self._commands = self._handlers()
         if observer:
             observer.start(self.sim, self.driver.telemetry())
         self._stand(SETTLE_S)
@@ -127,7 +128,7 @@ class MmsSession:
         if not tokens:
             return _INVALID
         name, args = tokens[0], tokens[1:]
-        handler = self._handlers().get(name)
+        handler = self._commands.get(name)
         if handler is None:
             return _INVALID
         try:
@@ -153,10 +154,16 @@ class MmsSession:
             "getStat": lambda name: self.stats.stat(name) or _INVALID,
         }
         for name, eighths in TURNS.items():
-            handlers[name] = lambda e=eighths: self._turn(e)
+            handlers[name] = self._turn_command(eighths)
         for name, side in WALL_QUERIES.items():
-            handlers[name] = lambda n="0", s=side: _bool(self._wall_query(s, _int(n, 0)))
+            handlers[name] = self._wall_command(side)
         return handlers
+
+    def _turn_command(self, eighths: int) -> Callable[[], str]:
+        return lambda: self._turn(eighths)
+
+    def _wall_command(self, side8: int) -> Callable[..., str]:
+        return lambda n="0": _bool(self._wall_query(side8, _int(n, 0)))
 
     # -- moves -----------------------------------------------------------------------
 
