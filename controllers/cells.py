@@ -21,7 +21,17 @@ import math
 from collections import deque
 
 from .config import MM_PER_M, FirmwareConfig
-from .hal import DONE, DRIVE, EXPLORE, IDLE, ROTATE, Command, Readings, Telemetry
+from .hal import (
+    DONE,
+    DRIVE,
+    EXPLORE,
+    IDLE,
+    ROTATE,
+    TOF_OUT_OF_RANGE_MM,
+    Command,
+    Readings,
+    Telemetry,
+)
 from .motion import Motion, Spin, Straight
 from .odometry import Odometry
 from .sensing import LEFT, RIGHT, WallSensing
@@ -33,14 +43,17 @@ HALF_STEPS = ((0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 
 """Half-cell step along each of the eight headings (x, y)."""
 ACK, CRASH = "ack", "crash"
 NO_WALL_AHEAD = math.inf
+NO_RANGING_MM = frozenset(TOF_OUT_OF_RANGE_MM.values())
+"""The codes a ToF part reads with no ranging: lost, or nothing in range."""
 LINE_SAMPLES = 5
 """Front rangings the first wall ahead is the median of."""
 SIDE_SAMPLES = 5
 """Side rangings (standing) a side wall is decided by."""
 MIN_SIDE_SAMPLES = 2
-SEEN_AHEAD_CELLS = 6
-"""Front readings beyond this many cells are not trusted to say which wall line they
-are of (the VL53L0X's error grows with distance): no wall ahead as far as it knows."""
+SEEN_AHEAD_CELLS = 1.5
+"""Front rangings place a wall on a line only this many cells ahead of the centre-stop
+distance: up to the far wall of the next cell. A ranging beyond it says only that no
+wall is that near."""
 
 
 def _next_line(half_index: int) -> int:
@@ -70,7 +83,7 @@ class CellDriver:
         self.result: str | None = None
         """ACK or CRASH once the last order is done; None while it runs."""
         self.readings: Readings | None = None
-        self._lines: deque[int] = deque(maxlen=LINE_SAMPLES)
+        self._lines: deque[float] = deque(maxlen=LINE_SAMPLES)
         """Where the last front rangings put the first wall line ahead (since the last
         turn: a turn changes the axis)."""
         self._sides: deque[tuple[int, int]] = deque(maxlen=SIDE_SAMPLES)
@@ -159,9 +172,9 @@ class CellDriver:
 
     def sure(self) -> bool:
         """Has the mouse ranged enough, standing, to answer for the walls: a front ranging
-        of a wall since the last turn, and two side rangings? (Standing on, a
-        ranging lost close to a wall comes again; with no wall in range, the front
-        never gets one, and the caller stops waiting.)"""
+        since the last turn, and two side rangings? (Standing on, a ranging lost close
+        to a wall comes again; with nothing in range, the front never gets one, and
+        the caller stops waiting.)"""
         return bool(self._lines) and len(self._sides) >= MIN_SIDE_SAMPLES
 
     def _side_walls(self) -> dict[int, bool]:
@@ -184,16 +197,20 @@ class CellDriver:
 
     def _first_wall_line(self) -> float:
         """The index (as :meth:`_ahead` counts) of the first wall line ahead: the median
-        of where the last front rangings put it, infinite when none saw a wall (out of
-        range, or too far to tell which line)."""
+        of where the last front rangings put it, infinite when they saw no wall near."""
         if not self._lines:
             return NO_WALL_AHEAD
         return sorted(self._lines)[len(self._lines) // 2]
 
     def _range_ahead(self, front_mm: int, travelled_m: float) -> None:
         """A fresh front ranging taken ``travelled_m`` on from the position."""
+        if front_mm in NO_RANGING_MM:
+            return  # lost, or nothing in range: no sample (a lost one would read as open)
         if front_mm >= self.sensing.front_at_centre_mm + SEEN_AHEAD_CELLS * self.cell_m * MM_PER_M:
-            return  # out of range (or lost): it says nothing about the walls
+            # a ranging far off: no wall near ahead (far off, a beam a degree off
+            # the axis meets a side wall or a post, so a long ranging says no more)
+            self._lines.append(NO_WALL_AHEAD)
+            return
         ahead_m = (front_mm - self.sensing.front_at_centre_mm) / MM_PER_M + self.cell_m / 2
         halves = (travelled_m + ahead_m) / (self.cell_m / 2)
         self._lines.append(2 * round((self._ahead() + halves) / 2))

@@ -51,7 +51,9 @@ def test_every_command_gets_the_response_mms_gives(walls):
     assert [s.execute(q) for q in ("wallFront", "wallLeft", "wallRight", "wallBack")] == [
         "false", "true", "true", "true"]
     assert s.execute("wallFront 2") == "false"  # the next cell's north: open too
-    assert s.execute("wallFront 4") == "true"  # the one after: the corner
+    # the one after, the corner: the maze file knows it; the front sensor places walls
+    # only up to the far wall of the next cell
+    assert s.execute("wallFront 4") == ("true" if walls == "truth" else "false")
     assert s.execute("moveForward 0") == "crash"  # N < 1
     assert s.execute("moveForwardHalf") == "ack"
     assert s.execute("moveForwardHalf 1") == "ack"
