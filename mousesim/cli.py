@@ -217,9 +217,18 @@ def cmd_run(args) -> int:
         except KeyboardInterrupt as stop:
             interrupted = True
             report = stop.args[0] if stop.args else mission.report()
-    if args.json:
-        mazes.write_atomic(args.json, (json.dumps(report, indent=2) + "\n").encode())
-    print(format_summary(report))
+    return _finish_run(args.json, report, format_summary(report), interrupted)
+
+
+def _write_report(path: str | None, report: dict) -> None:
+    if path:
+        mazes.write_atomic(path, (json.dumps(report, indent=2) + "\n").encode())
+
+
+def _finish_run(path: str | None, report: dict, summary: str, interrupted: bool) -> int:
+    """Write the report, print its summary; the exit status of a run."""
+    _write_report(path, report)
+    print(summary)
     if interrupted:
         return 130
     return 0 if report["success"] else 1
@@ -256,18 +265,12 @@ def cmd_mms(args) -> int:
                                 program=program)
         report["failure"] = f"the program could not start: {error}"
         session.finish(report)
-        if args.json:
-            mazes.write_atomic(args.json, (json.dumps(report, indent=2) + "\n").encode())
+        _write_report(args.json, report)
         raise UsageError(str(error)) from None
     except KeyboardInterrupt as stop:
         interrupted = True
         report = stop.args[0]
-    if args.json:
-        mazes.write_atomic(args.json, (json.dumps(report, indent=2) + "\n").encode())
-    print(format_mms_summary(report))
-    if interrupted:
-        return 130
-    return 0 if report["success"] else 1
+    return _finish_run(args.json, report, format_mms_summary(report), interrupted)
 
 
 def cmd_batch(args) -> int:

@@ -41,35 +41,40 @@ PID_TERMS = ["error", "p", "i", "d", "output"]
 GREY, WHITE, RED, GREEN = [90, 90, 90], [235, 235, 235], [230, 40, 40], [60, 200, 90]
 
 
-def default_blueprint() -> rrb.Blueprint:
-    """3D maze and mouse; top-down believed map; PID and speed plots; state log and OLED."""
+def _layout(map_name: str, plots: list, logs: list) -> rrb.Blueprint:
+    """3D maze and mouse over the top-down map; plots; text logs and documents."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
                 rrb.Spatial3DView(name="maze and mouse", origin="world"),
-                rrb.Spatial2DView(name="believed walls and flood", origin="map"),
+                rrb.Spatial2DView(name=map_name, origin="map"),
                 row_shares=[3, 2],
             ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(name="wall-centering PID", origin="firmware/pid/wall"),
-                rrb.TimeSeriesView(name="encoder PID", origin="firmware/pid/encoder"),
-                rrb.TimeSeriesView(name="wheel speeds (rad/s)", origin="mouse/wheel_speed"),
-                rrb.TimeSeriesView(name="ToF (mm)", origin="mouse/tof"),
-                rrb.TimeSeriesView(name="encoders (counts)", origin="mouse/encoders"),
-            ),
-            rrb.Vertical(
-                rrb.TextLogView(name="FSM state", origin="firmware/state"),
-                rrb.TextLogView(name="turn decisions", origin="firmware/turns"),
-                rrb.TextLogView(name="mission", origin="mission/phase"),
-                rrb.TextDocumentView(name="OLED", origin="firmware/oled"),
-                rrb.TextDocumentView(name="run report", origin="mission/report"),
-            ),
+            rrb.Vertical(*plots),
+            rrb.Vertical(*logs),
             column_shares=[3, 2, 1],
         ),
         rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )
+
+
+def default_blueprint() -> rrb.Blueprint:
+    """3D maze and mouse; top-down believed map; PID and speed plots; state log and OLED."""
+    return _layout("believed walls and flood", [
+        rrb.TimeSeriesView(name="wall-centering PID", origin="firmware/pid/wall"),
+        rrb.TimeSeriesView(name="encoder PID", origin="firmware/pid/encoder"),
+        rrb.TimeSeriesView(name="wheel speeds (rad/s)", origin="mouse/wheel_speed"),
+        rrb.TimeSeriesView(name="ToF (mm)", origin="mouse/tof"),
+        rrb.TimeSeriesView(name="encoders (counts)", origin="mouse/encoders"),
+    ], [
+        rrb.TextLogView(name="FSM state", origin="firmware/state"),
+        rrb.TextLogView(name="turn decisions", origin="firmware/turns"),
+        rrb.TextLogView(name="mission", origin="mission/phase"),
+        rrb.TextDocumentView(name="OLED", origin="firmware/oled"),
+        rrb.TextDocumentView(name="run report", origin="mission/report"),
+    ])
 
 
 def _quat_xyzw(wxyz) -> list[float]:
@@ -379,30 +384,15 @@ class MmsRecorder(Recorder):
     """
 
     def blueprint(self) -> rrb.Blueprint:
-        return rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Vertical(
-                    rrb.Spatial3DView(name="maze and mouse", origin="world"),
-                    rrb.Spatial2DView(name="the program's maze, the mouse's walls",
-                                      origin="map"),
-                    row_shares=[1, 1],
-                ),
-                rrb.Vertical(
-                    rrb.TextLogView(name="protocol", origin="mms/protocol"),
-                    rrb.TextLogView(name="program log (stderr)", origin="mms/stderr"),
-                    rrb.TimeSeriesView(name="wall-centering PID", origin="firmware/pid/wall"),
-                    rrb.TimeSeriesView(name="ToF (mm)", origin="mouse/tof"),
-                ),
-                rrb.Vertical(
-                    rrb.TextLogView(name="FSM state", origin="firmware/state"),
-                    rrb.TextDocumentView(name="run report", origin="mission/report"),
-                ),
-                column_shares=[3, 2, 1],
-            ),
-            rrb.TimePanel(timeline=TIMELINE, play_state="following", state="collapsed"),
-            rrb.SelectionPanel(state="collapsed"),
-            rrb.BlueprintPanel(state="collapsed"),
-        )
+        return _layout("the program's maze, the mouse's walls", [
+            rrb.TextLogView(name="protocol", origin="mms/protocol"),
+            rrb.TextLogView(name="program log (stderr)", origin="mms/stderr"),
+            rrb.TimeSeriesView(name="wall-centering PID", origin="firmware/pid/wall"),
+            rrb.TimeSeriesView(name="ToF (mm)", origin="mouse/tof"),
+        ], [
+            rrb.TextLogView(name="FSM state", origin="firmware/state"),
+            rrb.TextDocumentView(name="run report", origin="mission/report"),
+        ])
 
     def protocol(self, command: str, response: str | None) -> None:
         if self._closed:
