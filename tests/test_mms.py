@@ -220,6 +220,11 @@ def test_a_program_that_floods_or_hangs_is_stopped(tmp_path):
                          watchdog_s=1.0)
     assert "sent nothing for 1 s" in report["ended"]
     assert time.perf_counter() - start < 10  # stopped, not waited for
+    deaf = "import time\nfor _ in range(30000): print('wallFront', flush=True)\ntime.sleep(60)\n"
+    start = time.perf_counter()
+    report = run_program(MmsSession(corridor()), program(tmp_path, deaf), echo_stderr=False)
+    assert "does not read its responses" in report["ended"]
+    assert time.perf_counter() - start < 20
     long_line = "print('x' * 100000, flush=True)\nprint('mazeWidth', flush=True)\n"
     report = run_program(MmsSession(corridor()), program(tmp_path, long_line), echo_stderr=False)
     assert report["commands"] >= 2 and report["ended"] == "the program exited"

@@ -29,6 +29,9 @@ MAX_LINE = 4096
 """A longer line from a program is garbage: ignored, as an invalid command."""
 MAX_COMMANDS = 5_000_000
 """A program that sends more commands than this without ending is stopped."""
+MAX_UNREAD = 10_000
+"""Responses the program may leave unread (a pipe holds a few thousand) before it is
+stopped as one that does not read them."""
 STOP_WAIT_S = 2.0
 """How long a program is given to exit once told to stop, before it is killed."""
 
@@ -54,12 +57,13 @@ def run_program(session: MmsSession, argv: Sequence[str], *, cwd: str | Path | N
         raise ProgramError(f"{argv[0]}: cannot start: {error.strerror or error}") from None
     lines: queue.Queue[str | None] = queue.Queue()
     threading.Thread(target=_read_lines, args=(process.stdout, lines), daemon=True).start()
+    responses = _Responses(process.stdin)
     stderr = threading.Thread(target=_pass_stderr, args=(process.stderr, session, echo_stderr),
                               daemon=True)
     stderr.start()
     ended = "the program exited"
     try:
-        ended = _converse(session, process, lines, watchdog_s, max_commands)
+        ended = _converse(session, responses, lines, watchdog_s, max_commands)
     except KeyboardInterrupt:
         ended = "interrupted"
     finally:
@@ -72,7 +76,7 @@ def run_program(session: MmsSession, argv: Sequence[str], *, cwd: str | Path | N
     return report
 
 
-def _converse(session: MmsSession, process: subprocess.Popen, lines: queue.Queue,
+def _converse(session: MmsSession, responses: _Responses, lines: queue.Queue,
               watchdog_s: float, max_commands: int) -> str:
     """Answer the program's commands until the run ends; how it ended."""
     while True:
@@ -88,12 +92,35 @@ def _converse(session: MmsSession, process: subprocess.Popen, lines: queue.Queue
             response = session.execute(line if len(line) <= MAX_LINE else "")
         except StopSession as stop:
             return str(stop)
-        if response is not None:
-            try:
-                process.stdin.write(response + "\n")
-                process.stdin.flush()
-            except (BrokenPipeError, ValueError, OSError):
-                return "the program exited"
+        if response is not None and not responses.send(response):
+            return ("the program exited" if responses.closed else
+                    "the program does not read its responses and was stopped")
+
+
+class _Responses:
+    """Responses to the program's stdin, written by a thread of their own: a program
+    that never reads them must not stall the run once the pipe is full."""
+
+    def __init__(self, stdin):
+        self.stdin = stdin
+        self.closed = False
+        self._queue: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=self._write, daemon=True).start()
+
+    def send(self, response: str) -> bool:
+        """Queue a response; False once the program is gone or far behind in reading."""
+        if self.closed or self._queue.qsize() > MAX_UNREAD:
+            return False
+        self._queue.put(response + "\n")
+        return True
+
+    def _write(self) -> None:
+        try:
+            while True:
+                self.stdin.write(self._queue.get())
+                self.stdin.flush()
+        except (BrokenPipeError, ValueError, OSError):
+            self.closed = True
 
 
 def _read_lines(stream, lines: queue.Queue) -> None:
@@ -121,8 +148,9 @@ def _pass_stderr(stream, session: MmsSession, echo: bool) -> None:
 def _stop(process: subprocess.Popen) -> int | None:
     """End the program if it still runs; its exit code."""
     if process.poll() is None:
-        with contextlib.suppress(OSError):
-            process.stdin.close()
+        # an end of input tells a polite program to finish; closing waits while the
+        # pipe is full (a program that does not read), so it is left to a thread
+        threading.Thread(target=_close, args=(process.stdin,), daemon=True).start()
         try:
             return process.wait(timeout=STOP_WAIT_S)
         except subprocess.TimeoutExpired:
@@ -132,3 +160,8 @@ def _stop(process: subprocess.Popen) -> int | None:
         except subprocess.TimeoutExpired:
             process.kill()
     return process.wait()
+
+
+def _close(stream) -> None:
+    with contextlib.suppress(OSError, ValueError):
+        stream.close()
