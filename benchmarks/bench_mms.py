@@ -85,7 +85,10 @@ def main() -> None:
     no_crash = sum(r["crashes"] == 0 for r in reports) / n
     exact = sum(r["sensed_wall_errors"] == 0 for r in reports) / n
     med = statistics.median
-    failures = sorted({r["failure"] for r in reports if not r["success"]})
+    failures = [f"{Path(r['file']).name}: {r['failure']}, {r['touches']} touches"
+                for r in reports if not r["success"]]
+    touched = [f"{Path(r['file']).name} ({r['touches']})" for r in reports
+               if r["success"] and r["touches"]]
     cost = protocol_cost(SHARED / "classic" / "AAMC15Maze.txt")
     sample = "" if args.every == 1 else f" (every {args.every}th)"
     ratio_s = cost["mms_per_s"] / cost["builtin_per_s"]
@@ -106,7 +109,8 @@ def main() -> None:
         "|---|---|---|---|---|---|---|---|---|",
         row,
         "",
-        f"Failures: {'; '.join(failures) if failures else 'none'}.",
+        f"Failures: {'; '.join(failures) if failures else 'none'}. Touches in runs that "
+        f"reached the centre: {', '.join(touched) if touched else 'none'}.",
         "",
         f"Protocol cost on AAMC15Maze (medians of three): {cost['mms_per_s'] * 1000:.1f} ms "
         f"of wall time per simulated second for the mms run against "
