@@ -47,6 +47,7 @@ SETTLE_S = 0.07
 """After a move, the mouse stands this long, so that every ToF part has ranged at
 least twice where it stands (the VL53L0X every 33 ms)."""
 RANGING_S = 0.033
+"""One front ranging (the VL53L0X's timing budget)."""
 RANGE_AGAIN_S = 0.3
 """Standing, the mouse waits up to this long (a ranging at a time) for a front ranging
 of a wall: close to a wall the VL53L0X loses some; beyond its range it never comes."""
@@ -244,8 +245,8 @@ class MmsSession:
     def _count_cells(self, before: tuple[int, int], after: tuple[int, int]) -> None:
         """mms's run bookkeeping over the cell centres a move passed: a run ends in a
         goal cell (finished) or back at the start (unfinished)."""
-        dx, dy = (after[0] > before[0]) - (after[0] < before[0]), (
-            (after[1] > before[1]) - (after[1] < before[1]))
+        dx = (after[0] > before[0]) - (after[0] < before[0])
+        dy = (after[1] > before[1]) - (after[1] < before[1])
         x, y = before
         while (x, y) != after:
             x, y = x + dx, y + dy
