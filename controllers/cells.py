@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .config import MM_PER_M, FirmwareConfig
+from .config import FIRST_PERIOD_S, MM_PER_M, FirmwareConfig
 from .hal import (
     DONE,
     DRIVE,
@@ -235,7 +235,7 @@ class CellDriver:
         self.odometry.update(readings)
         self.sensing.update(readings)
         t = self.odometry.t
-        dt = t - self._last_t if self._last_t is not None and t > self._last_t else 0.002
+        dt = t - self._last_t if self._last_t is not None and t > self._last_t else FIRST_PERIOD_S
         self._last_t = t
         self._sample(readings)
         if (self._sensed_reach and isinstance(self.motion.current, Straight)
