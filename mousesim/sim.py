@@ -319,7 +319,8 @@ class Simulator:
         """Distance (m) from the sensor to the nearest wall along its rays, or inf.
 
         The rays of MuJoCo's rangefinder (the site's +z axis), cast only at a
-        ranging; they see the maze (geom group 0), never the mouse itself."""
+        ranging; they see the maze's walls and posts (geom group 0), never the floor
+        nor the mouse itself."""
         site = self._tof_sites[index]
         origin = self.data.site_xpos[site]
         frame = self.data.site_xmat[site].reshape(3, 3)

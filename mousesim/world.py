@@ -58,7 +58,11 @@ def scale_by_name(name: str) -> MazeScale:
 
 
 WALL_GROUP = 0
-"""Geom group of floor, walls and posts: the only group the ToF rays see."""
+"""Geom group of walls and posts: the only group the ToF rays see."""
+FLOOR_GROUP = 1
+"""Geom group of the floor. The ToF rays do not see it: the rays at the lower edge of a
+25-degree cone meet the floor, at grazing incidence, where the part gets too weak a
+return to report it (read as walls, they made every sensor see a wall everywhere)."""
 FLOOR_CONTACT = 1
 """Collision bit of the floor: the mouse's tyres and skids (models/mouse.xml)."""
 WALL_CONTACT = 2
@@ -182,7 +186,7 @@ def build_spec(maze: Maze, scale: MazeScale | None = None) -> tuple[mujoco.MjSpe
     half = [maze.width * c / 2 + t, maze.height * c / 2 + t, 0.005]
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                   pos=[maze.width * c / 2, maze.height * c / 2, -0.005],
-                  friction=[0.1, 0.005, 0.0001], material="maze_floor", group=WALL_GROUP,
+                  friction=[0.1, 0.005, 0.0001], material="maze_floor", group=FLOOR_GROUP,
                   contype=FLOOR_CONTACT, conaffinity=FLOOR_CONTACT)
     body = spec.worldbody.add_body(name=MAZE_BODY)
     for axis, line, first, last in wall_runs(maze):

@@ -202,8 +202,27 @@ def test_five_ray_cone_sees_a_wall_the_axis_misses():
         q[3:7] = [1, 0, 0, 0]
         mujoco.mj_forward(sim.model, sim.data)
         sim._update_tof(force=True)
-    # the single ray along the side axis misses the wall line beside it (out of range);
-    # the cone's outer rays reach it, and the front ray's cone catches the corner post
-    assert one.readings().tof_mm["left"] == 255 and five.readings().tof_mm["left"] < 255
-    assert five.true_tof_m()["left"] < one.true_tof_m()["left"]
+    # the front sensor's axis passes 6 mm beside the post ahead at (0.36, 0.18) and reads
+    # the far wall; the cone's edge ray (12.5 degrees off the axis) meets the post's
+    # north face, 6 mm aside, 27 mm on (inside the post's 0.354..0.366 m span in x)
+    edge_ray_m = (0.192 - 0.186) / math.sin(math.radians(12.5))
+    assert one.true_tof_m()["front"] > 0.2
+    assert five.true_tof_m()["front"] == pytest.approx(edge_ray_m, abs=0.001)
     assert five.readings().tof_mm["front"] < one.readings().tof_mm["front"]
+
+
+def test_the_cone_does_not_read_the_floor():
+    """In open floor, with no wall within a side sensor's range, the five-ray cone reads
+    out of range as the single ray does: its lower rays meet the floor, which the part
+    does not report."""
+    maze = open_maze(5, 5)
+    five = Simulator(maze, SimConfig(tof=ToFConfig(rays=5, noise_scale=0)))
+    q = five.data.qpos
+    q[0], q[1] = 0.45, 0.45  # the middle of the open floor, facing east
+    q[3:7] = [1, 0, 0, 0]
+    mujoco.mj_forward(five.model, five.data)
+    five._update_tof(force=True)
+    # a lower ray would meet the floor about 130 mm out (these sensors read 129 mm here
+    # while the rays saw the floor); the nearest hits are posts, beyond the VL6180X's 200 mm
+    assert min(five.true_tof_m()["left"], five.true_tof_m()["right"]) > 0.2
+    assert five.readings().tof_mm["left"] == five.readings().tof_mm["right"] == 255
