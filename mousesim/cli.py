@@ -173,6 +173,8 @@ def check_writable(*paths) -> None:
     for path in paths:
         if path is None:
             continue
+        if Path(path).is_dir():
+            raise InputError(path, None, "cannot write here: it is a folder")
         folder = Path(path).resolve().parent
         if not folder.is_dir():
             raise InputError(path, None, f"cannot write here: no folder {folder}")

@@ -491,6 +491,9 @@ def write_atomic(path: Path, data: bytes) -> None:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
         os.replace(tmp, path)
+    except IsADirectoryError:
+        Path(tmp).unlink(missing_ok=True)
+        raise InputError(path, None, "cannot write here: it is a folder") from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -256,6 +256,13 @@ def test_the_command_line(tmp_path):
     none = subprocess.run([sys.executable, "-m", "mousesim", "mms", "--maze", str(maze)],
                           capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert none.returncode == 2 and "no program" in none.stderr
+    folder = tmp_path / "a-folder.json"
+    folder.mkdir()
+    into_folder = subprocess.run([sys.executable, "-m", "mousesim", "mms", "--maze", str(maze),
+                                  "--json", str(folder), "--", *script],
+                                 capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert into_folder.returncode == 2 and "it is a folder" in into_folder.stderr
+    assert "Traceback" not in into_folder.stderr and not list(folder.iterdir())
 
 
 def test_the_recording_draws_the_programs_maze(tmp_path):
