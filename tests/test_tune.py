@@ -35,7 +35,11 @@ def test_killed_study_resumes_and_best_toml_changes_the_run(tmp_path):
     def completed():
         if not journal.exists():
             return 0
-        study = optuna.load_study(study_name="mousesim", storage=storage_for(str(journal), journal))
+        try:
+            study = optuna.load_study(study_name="mousesim",
+                                      storage=storage_for(str(journal), journal))
+        except KeyError:  # the journal is there, the study's record not yet
+            return 0
         return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
 
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
