@@ -292,7 +292,10 @@ def test_ctrl_c_ends_the_program_and_keeps_the_report(tmp_path):
          str(SHARED_MAZES / "classic" / "AAMC15Maze.txt"), "--json", str(out), "--rrd",
          str(rrd), "--", sys.executable, str(PROGRAMS / "left_wall.py"), "100000"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    deadline = time.time() + 120
+    while time.time() < deadline and not rrd.exists():  # the session has started
+        time.sleep(0.2)
+    time.sleep(2.0)  # some cells into the run
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
