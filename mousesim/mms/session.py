@@ -18,26 +18,17 @@ import math
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 from controllers.cells import ACK, CRASH, CellDriver
 from controllers.hal import Telemetry
 
-from ..maze import EAST, NORTH, SOUTH, WEST, Maze
+from ..maze import Maze
 from ..runner import MissionConfig, geometry_for, wall_map_errors
 from ..sim import PhysicsWarning, Simulator
+from .drawing import Drawing
 from .stats import RESET_PENALTY, MmsStats
 
 WALLS = ("sensed", "truth")
-DIRECTION_LETTERS = {"n": NORTH, "e": EAST, "s": SOUTH, "w": WEST}
-COLORS = {
-    "k": "black", "b": "blue", "a": "gray", "c": "cyan", "g": "green", "o": "orange",
-    "r": "red", "w": "white", "y": "yellow", "B": "dark blue", "C": "dark cyan",
-    "A": "dark gray", "G": "dark green", "R": "dark red", "Y": "dark yellow",
-}
-"""mms's cell colours by their letter."""
-MAX_TEXT = 10
-"""mms shows at most this many characters of a cell's text."""
 TURNS = {"turnRight": 2, "turnRight90": 2, "turnLeft": -2, "turnLeft90": -2,
          "turnRight45": 1, "turnLeft45": -1}
 """The turn commands, in eighths of a turn clockwise."""
@@ -59,16 +50,6 @@ class StopSession(Exception):
     """The session ends: the time limit, a physics failure."""
 
 
-@dataclass
-class Drawing:
-    """What the program draws on mms's maze: its walls, cell colours and texts."""
-
-    walls: set[tuple[int, int, int]] = field(default_factory=set)
-    """(x, y, direction) of every wall the program set, both sides of it."""
-    colors: dict[tuple[int, int], str] = field(default_factory=dict)
-    texts: dict[tuple[int, int], str] = field(default_factory=dict)
-
-
 class MmsSession:
     """One mms run: the simulated mouse answering protocol commands, one at a time."""
 
@@ -84,7 +65,7 @@ class MmsSession:
             self.config.firmware_for(self.sim.scale.name), geometry=geometry))
         self.start_position = self.driver.position
         self.stats = MmsStats()
-        self.drawing = Drawing()
+        self.drawing = Drawing(maze)
         self.commands = self.invalid = self.crashes = 0
         self.reached_goal = False
         self.failure: str | None = None
@@ -143,13 +124,13 @@ class MmsSession:
             "mazeHeight": lambda: str(self.maze.height),
             "moveForward": lambda n="1": self._forward(2 * _int(n)),
             "moveForwardHalf": lambda n="1": self._forward(_int(n)),
-            "setWall": lambda x, y, d: self._wall(x, y, d, True),
-            "clearWall": lambda x, y, d: self._wall(x, y, d, False),
-            "setColor": self._set_color,
-            "clearColor": lambda x, y: self._clear(self.drawing.colors, x, y),
-            "clearAllColor": lambda: self._clear_all(self.drawing.colors),
-            "clearText": lambda x, y: self._clear(self.drawing.texts, x, y),
-            "clearAllText": lambda: self._clear_all(self.drawing.texts),
+            "setWall": self._draw(self.drawing.set_wall),
+            "clearWall": self._draw(self.drawing.clear_wall),
+            "setColor": self._draw(self.drawing.set_color),
+            "clearColor": self._draw(self.drawing.clear_color),
+            "clearAllColor": self._draw(self.drawing.clear_all_colors),
+            "clearText": self._draw(self.drawing.clear_text),
+            "clearAllText": self._draw(self.drawing.clear_all_texts),
             "wasReset": lambda: "false",  # the simulated operator never presses it
             "ackReset": self._ack_reset,
             "getStat": lambda name: self.stats.stat(name) or _INVALID,
@@ -303,63 +284,25 @@ class MmsSession:
 
     # -- the program's drawing -------------------------------------------------------
 
-    def _cell(self, x: str, y: str) -> tuple[int, int] | None:
-        cell = (_int(x), _int(y))
-        return cell if self.maze.contains(cell) else None
-
-    def _wall(self, x: str, y: str, d: str, present: bool):
-        cell = self._cell(x, y)
-        if cell is None or d.lower() not in DIRECTION_LETTERS or len(d) != 1:
-            return None  # outside the maze or no direction: mms draws nothing
-        direction = DIRECTION_LETTERS[d.lower()]
-        other = (cell[0] + (direction == EAST) - (direction == WEST),
-                 cell[1] + (direction == NORTH) - (direction == SOUTH))
-        sides = [(*cell, direction), (*other, (direction + 2) % 4)]
-        for side in sides:
-            if present:
-                self.drawing.walls.add(side)
-            else:
-                self.drawing.walls.discard(side)
-        self._drawn()
-        return None
-
-    def _set_color(self, x: str, y: str, color: str):
-        cell = self._cell(x, y)
-        if cell is not None and color in COLORS:
-            self.drawing.colors[cell] = color
-            self._drawn()
-        return None
+    def _draw(self, change: Callable[..., bool]) -> Callable[..., None]:
+        """A drawing command: the observer sees the drawing again when it changed."""
+        def command(*args: str) -> None:
+            if change(*args) and self.observer is not None and hasattr(
+                    self.observer, "program_map"):
+                self.observer.program_map(self.drawing)
+        return command
 
     def _set_text(self, line: str):
+        """``setText X Y TEXT``: the text may hold spaces, so it is split here."""
         parts = line.split(" ", 3)
         if parts[0] != "setText" or len(parts) < 3:
             return _INVALID
         try:
-            cell = self._cell(parts[1], parts[2])
+            self._draw(self.drawing.set_text)(parts[1], parts[2],
+                                              parts[3] if len(parts) > 3 else "")
         except ValueError:
             return _INVALID
-        if cell is not None:
-            text = parts[3] if len(parts) > 3 else ""
-            self.drawing.texts[cell] = "".join(c if " " <= c <= "~" else "?"
-                                               for c in text)[:MAX_TEXT]
-            self._drawn()
         return None
-
-    def _clear(self, layer: dict, x: str, y: str):
-        cell = self._cell(x, y)
-        if cell is not None and layer.pop(cell, None) is not None:
-            self._drawn()
-        return None
-
-    def _clear_all(self, layer: dict):
-        if layer:
-            layer.clear()
-            self._drawn()
-        return None
-
-    def _drawn(self) -> None:
-        if self.observer is not None and hasattr(self.observer, "program_map"):
-            self.observer.program_map(self.drawing)
 
     # -- the end -------------------------------------------------------------------------
 
