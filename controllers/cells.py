@@ -291,11 +291,10 @@ class CellDriver:
 
     def telemetry(self) -> Telemetry:
         odo, steering = self.odometry, self.steering
-        state = self.oled_lines()[0]
+        oled = self.oled_lines()
         return Telemetry(
-            state=state, phase=self._phase, heading=HEADING_NAMES[odo.heading],
+            state=oled[0], phase=self._phase, heading=HEADING_NAMES[odo.heading],
             cell=self._cell_at(0) or odo.cell, heading_rad=odo.theta,
             lateral_m=odo.lateral.offset_m, walls=self.walls.snapshot(),
             visited=self.walls.visited_snapshot(), pid_wall=steering.wall_pid.snapshot(),
-            pid_encoder=steering.enc_pid.snapshot(), strategy="mms",
-            oled=self.oled_lines())
+            pid_encoder=steering.enc_pid.snapshot(), strategy="mms", oled=oled)
