@@ -11,7 +11,7 @@ with its unit and where it comes from.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 from .hal import PWM_MAX
 from .profile import ArcProfile
@@ -91,6 +91,23 @@ SPEEDRUN_SETTLE_S = 0.1
 """Seconds a speedrun loses per straight run to settling, in its estimate."""
 CRUISE_MIN_SAMPLES = 200
 """Cruise samples needed before the measured speed replaces the motor calibration."""
+
+
+def check_ranges(obj, ranges: dict[str, tuple[float, float]]) -> None:
+    """Raise a ValueError naming the first field of ``obj`` outside its ``(low, high)``
+    range, both ends included (NaN is outside every range)."""
+    for name, (low, high) in ranges.items():
+        value = getattr(obj, name)
+        if not low <= value <= high:
+            raise ValueError(f"{name} must be within {low:g}..{high:g}, not {value}")
+
+
+PWM_FIELDS = ("base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "celebration_pwm",
+              "search_turn_pwm")
+RATE_LIMITS = {"accel_pwm_per_s": (1.0, 1e5), "speedrun_accel_pwm_per_s": (1.0, 1e5),
+               "turn_decel_rad_s2": (0.1, 1e4)}
+GAIN_MAX = 1e6
+"""Largest gain a config may set: far beyond any that keeps a loop stable, finite."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -184,23 +201,25 @@ class FirmwareConfig:
     turn's curvature through the motors' lag."""
     celebration_s: float = 5.0
     celebration_pwm: int = 40
-    geometry: Geometry = field(default_factory=Geometry)
+    geometry: Geometry = field(default_factory=Geometry, metadata={"configurable": False})
+    """Set by the simulator from the maze and the mouse model, not by a config file."""
 
     def __post_init__(self) -> None:
         legs(self.strategy)  # a ValueError that names the valid strategies
-        for name in ("base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "celebration_pwm",
-                     "search_turn_pwm"):
-            value = getattr(self, name)
-            if not 0 < value <= PWM_MAX:
-                raise ValueError(f"{name} must be within 1..255, not {value}")
+        check_ranges(self, {name: (1, PWM_MAX) for name in PWM_FIELDS})
         if self.min_pwm >= min(self.base_pwm, self.turn_pwm, self.search_turn_pwm):
             raise ValueError("min_pwm must be below base_pwm, turn_pwm and search_turn_pwm")
-        for name in ("accel_pwm_per_s", "speedrun_accel_pwm_per_s", "decel_mps2",
-                     "turn_decel_rad_s2", "pwm_per_wheel_rad_s", "max_steer_deg"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be positive")
-        if not 0 <= self.sense_offset_cells < 0.5:
-            raise ValueError("sense_offset_cells must be within 0..0.5")
+        check_ranges(self, {
+            **RATE_LIMITS, "decel_mps2": (0.01, 100.0), "pwm_per_wheel_rad_s": (0.01, 100.0),
+            "max_steer_deg": (0.1, 90.0), "sense_offset_cells": (0.0, 0.499),
+            "speed_kp": (0.0, GAIN_MAX), "wall_kp": (0.0, GAIN_MAX),
+            "wall_ki": (0.0, GAIN_MAX), "wall_kd": (0.0, GAIN_MAX),
+            "enc_kp": (0.0, GAIN_MAX), "enc_ki": (0.0, GAIN_MAX), "enc_kd": (0.0, GAIN_MAX),
+            "turn_balance_kp": (0.0, GAIN_MAX), "brake_pwm": (0.0, PWM_MAX),
+            "wall_limit_pwm": (0.1, PWM_MAX), "enc_limit_pwm": (0.1, PWM_MAX),
+            "heading_trust": (0.0, 1.0), "wall_pid_speed_mps": (0.01, 10.0),
+            "front_reliable_mm": (0, 2000), "search_turn_radius_cells": (0.0, 0.5),
+            "celebration_s": (0.0, 60.0)})
         size = self.search_turn_radius_cells * self.geometry.cell_m
         if size and not (self.geometry.track_m / 2 < 1 / ArcProfile(size).peak_curvature
                          and size <= (0.5 - self.sense_offset_cells) * self.geometry.cell_m):
@@ -228,6 +247,11 @@ class HalfSizeFirmware:
     """Slower than its search speed: its smooth turns are half the size at the same
     wheel speeds, so the heading would have to turn twice as fast through the same
     motor lag."""
+
+    def __post_init__(self) -> None:
+        own = {f.name for f in fields(self)}
+        check_ranges(self, {name: (1, PWM_MAX) for name in PWM_FIELDS if name in own})
+        check_ranges(self, {name: r for name, r in RATE_LIMITS.items() if name in own})
 
 
 ROLLING_RADIUS_FACTOR = {"classic": 0.9946, "halfsize": 0.9892}

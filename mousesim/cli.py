@@ -16,6 +16,11 @@ from . import maze as mazes
 from . import mazegen
 from .errors import InputError
 
+MAX_DRIVE_S = 3600.0
+"""Longest open-loop drive: an hour of simulated time."""
+MAX_RRD_RATE_HZ = 1000.0
+"""The recording's rate at most: one sample per millisecond physics step."""
+
 
 class UsageError(InputError):
     def __init__(self, message: str):
@@ -137,8 +142,8 @@ def cmd_drive(args) -> int:
     for value in pwm:
         if not -255 <= value <= 255:
             raise UsageError(f"--pwm values are -255..255, not {value}")
-    if not args.seconds > 0:
-        raise UsageError(f"--seconds must be positive, not {args.seconds}")
+    if not 0 < args.seconds <= MAX_DRIVE_S:
+        raise UsageError(f"--seconds must be within 0..{MAX_DRIVE_S:g}, not {args.seconds}")
     check_writable(args.json)
     result = drive(maze, pwm, args.seconds, config, seed=args.seed)
     pose = result["pose"][-1] if result["pose"] else [float("nan")] * 3
@@ -188,9 +193,11 @@ def _with_time_limit(config, limit: float | None):
 
     if limit is None:
         return config
-    if not limit > 0:
-        raise UsageError(f"--time-limit must be positive, not {limit}")
-    return dataclasses.replace(config, run=dataclasses.replace(config.run, time_limit_s=limit))
+    try:
+        run = dataclasses.replace(config.run, time_limit_s=limit)
+    except ValueError as error:
+        raise UsageError(f"--time-limit: {error}") from None
+    return dataclasses.replace(config, run=run)
 
 
 def cmd_run(args) -> int:
@@ -204,8 +211,9 @@ def cmd_run(args) -> int:
     if args.rrd or args.spawn:
         from viz.recorder import Recorder
 
-        if args.rrd_rate <= 0:
-            raise UsageError(f"--rrd-rate must be positive, not {args.rrd_rate}")
+        if not 0 < args.rrd_rate <= MAX_RRD_RATE_HZ:
+            raise UsageError(f"--rrd-rate must be within 0..{MAX_RRD_RATE_HZ:g}, "
+                             f"not {args.rrd_rate}")
         observer = Recorder(args.rrd, spawn=args.spawn, rate_hz=args.rrd_rate)
     try:
         mission = Mission(maze, config, seed=args.seed or 0, strategy=args.strategy,

@@ -17,6 +17,7 @@ and line, and the valid names.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import sys
 import typing
@@ -35,20 +36,41 @@ class ConfigError(InputError):
     """A bad configuration file or value."""
 
 
-def _line_of(text: str, table: str, key: str) -> str | None:
-    """``"line N"`` of ``key`` inside ``[table]`` (best effort), for error messages."""
+def _key_pattern(key: str) -> str:
+    """A TOML key as written: bare or quoted, alone or as the last part of a dotted key."""
+    return rf"""(?:^|[.{{,\s])["']?{re.escape(key)}["']?\s*="""
+
+
+def line_of(text: str, table: str, key: str) -> str | None:
+    """``"line N"`` of ``key`` inside ``[table]`` (best effort), for error messages.
+
+    An empty key finds the table itself. Keys written dotted (``tof.bias_mm = 1``),
+    quoted or inside an inline table are found too, at the first line that sets them.
+    """
     current = ""
-    for number, line in enumerate(text.splitlines(), start=1):
+    lines = text.splitlines()
+    for number, line in enumerate(lines, start=1):
         stripped = line.strip()
-        header = re.match(r"^\[([^\[\]]+)\]", stripped)
+        header = re.match(r"^\[\[?([^\[\]]+)\]\]?", stripped)
         if header:
-            current = header.group(1).strip()
+            current = header.group(1).strip().replace('"', "").replace("'", "")
             if current == f"{table}.{key}".strip("."):
                 return f"line {number}"
             continue
-        if current == table and re.match(rf"^{re.escape(key)}\s*=", stripped):
+        if current == table and re.match(_key_pattern(key), stripped):
+            return f"line {number}"
+    wanted = key or table.rsplit(".", 1)[-1]
+    for number, line in enumerate(lines, start=1):
+        if re.search(_key_pattern(wanted), line.split("#", 1)[0]):
             return f"line {number}"
     return None
+
+
+def _error_key(message: str, keys) -> str:
+    """The key a validation message is about: the one it names first."""
+    found = [(m.start(), k) for k in keys
+             if (m := re.search(rf"\b{re.escape(k)}\b", message))]
+    return min(found)[1] if found else ""
 
 
 def _coerce(value: Any, kind: Any, name: str) -> Any:
@@ -56,6 +78,8 @@ def _coerce(value: Any, kind: Any, name: str) -> Any:
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"{name} must be a number, not {value!r}")
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, not {value!r}")
         return float(value)
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -89,10 +113,15 @@ def _coerce(value: Any, kind: Any, name: str) -> Any:
 def from_dict(cls, data: dict, *, path=None, text: str = "", table: str = ""):
     """Build the frozen dataclass ``cls`` from a TOML table, validating every key."""
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    fields = {f.name: f for f in dataclasses.fields(cls)
+              if f.init and f.metadata.get("configurable", True)}
+    fixed = {f.name for f in dataclasses.fields(cls)} - set(fields)
     kwargs = {}
     for key, value in data.items():
-        where = _line_of(text, table, key)
+        where = line_of(text, table, key)
+        if key not in fields and key in fixed:
+            raise ConfigError(path, where, f"[{table}] {key} cannot be set in a config: "
+                              "it is measured from the maze and the mouse model")
         if key not in fields:
             valid = ", ".join(sorted(fields))
             raise ConfigError(path, where, f"unknown key {key!r} in [{table}]; valid: {valid}")
@@ -109,8 +138,8 @@ def from_dict(cls, data: dict, *, path=None, text: str = "", table: str = ""):
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as error:
-        bad = next((k for k in data if k in str(error)), "")
-        raise ConfigError(path, _line_of(text, table, bad) if bad else None,
+        bad = _error_key(str(error), data)
+        raise ConfigError(path, line_of(text, table, bad) if bad else None,
                           f"[{table}] {error}") from None
 
 
@@ -169,12 +198,12 @@ def load_tables(path: str | Path, tables: dict[str, type]) -> dict[str, Any]:
     data, text = read_toml(path)
     unknown = sorted(set(data) - set(tables))
     if unknown:
-        raise ConfigError(path, _line_of(text, unknown[0], ""),
+        raise ConfigError(path, line_of(text, unknown[0], ""),
                           f"unknown table [{unknown[0]}]; valid: {', '.join(tables)}")
     out = {}
     for name, cls in tables.items():
         table = data.get(name, {})
         if not isinstance(table, dict):
-            raise ConfigError(path, None, f"{name} must be a table [{name}]")
+            raise ConfigError(path, line_of(text, name, ""), f"{name} must be a table [{name}]")
         out[name] = from_dict(cls, table, path=path, text=text, table=name)
     return out

@@ -15,12 +15,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-from controllers.config import ROLLING_RADIUS_FACTOR, FirmwareConfig, Geometry, HalfSizeFirmware
+from controllers.config import (
+    ROLLING_RADIUS_FACTOR,
+    FirmwareConfig,
+    Geometry,
+    HalfSizeFirmware,
+    check_ranges,
+)
 from controllers.firmware import MouseFirmware
 from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Firmware, Telemetry
 
 from .maze import Maze
 from .sim import PhysicsWarning, SimConfig, Simulator
+
+MAX_TIME_LIMIT_S = 86_400.0
+"""A simulated day: far beyond any mission, and finite."""
+MAX_BUTTON_DELAY_S = 60.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,8 +45,8 @@ class RunConfig:
     def __post_init__(self) -> None:
         if not self.time_limit_s > 0:
             raise ValueError(f"time_limit_s must be positive, not {self.time_limit_s}")
-        if self.button_delay_s < 0:
-            raise ValueError("button_delay_s must be 0 or more")
+        check_ranges(self, {"time_limit_s": (0.0, MAX_TIME_LIMIT_S),
+                            "button_delay_s": (0.0, MAX_BUTTON_DELAY_S)})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,9 +81,15 @@ TABLES = {"run": RunConfig, "sim": SimConfig, "firmware": FirmwareConfig,
 def load_config(path: str | Path | None) -> MissionConfig:
     if path is None:
         return MissionConfig()
-    from .config import load_tables
+    from .config import ConfigError, line_of, load_tables, read_toml
 
-    return MissionConfig(**load_tables(path, TABLES))
+    config = MissionConfig(**load_tables(path, TABLES))
+    try:
+        config.firmware_for("halfsize")  # [halfsize] must fit with [firmware]
+    except ValueError as error:
+        raise ConfigError(path, line_of(read_toml(path)[1], "halfsize", ""),
+                          f"[halfsize] with [firmware]: {error}") from None
+    return config
 
 
 class Observer(Protocol):

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from controllers.config import check_ranges
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .maze import Maze
@@ -62,6 +63,17 @@ VL6180X = ToFPart(name="vl6180x", min_range_m=0.005, max_range_m=0.200, update_p
 TOF_PARTS = {p.name: p for p in (VL53L0X, VL6180X)}
 
 
+REQUIRED_TOF_SENSORS = ("front", "left", "right")
+"""The sensors the firmware's wall sensing reads."""
+MAX_NOISE_SCALE = 100.0
+MAX_BIAS_MM = 100.0
+PHYSICS_PERIOD_RANGE_S = (1e-4, 0.005)
+"""Finer than 0.1 ms only costs time; coarser than 5 ms and the wheel contacts go unstable."""
+CONTROL_PERIOD_RANGE_S = (1e-4, 0.05)
+BATTERY_RANGE_V = (1.0, 30.0)
+TYRE_FRICTION_RANGE = (0.05, 5.0)
+
+
 @dataclass(frozen=True, kw_only=True)
 class ToFConfig:
     """Time-of-flight sensor models."""
@@ -85,15 +97,20 @@ class ToFConfig:
     def __post_init__(self) -> None:
         for name in self.sensors:
             if name not in TOF_SENSORS:
-                raise ValueError(f"unknown ToF sensor {name!r}; valid: {', '.join(TOF_SENSORS)}")
-        for part in (self.front_part, self.side_part):
-            if part not in TOF_PARTS:
-                raise ValueError(f"unknown ToF part {part!r}; valid: {', '.join(TOF_PARTS)}")
-        if self.noise_scale < 0:
-            raise ValueError(f"noise_scale must be 0 or more, not {self.noise_scale}")
-        if not 0 <= self.dropout_probability <= 1:
-            raise ValueError(
-                f"dropout_probability must be within 0..1, not {self.dropout_probability}")
+                raise ValueError(f"sensors: unknown ToF sensor {name!r}; "
+                                 f"valid: {', '.join(TOF_SENSORS)}")
+        if len(set(self.sensors)) != len(self.sensors):
+            raise ValueError(f"sensors: each sensor once, not {list(self.sensors)}")
+        missing = [name for name in REQUIRED_TOF_SENSORS if name not in self.sensors]
+        if missing:
+            raise ValueError(f"sensors: the firmware needs {', '.join(missing)} too")
+        for key in ("front_part", "side_part"):
+            if getattr(self, key) not in TOF_PARTS:
+                raise ValueError(f"{key}: unknown ToF part {getattr(self, key)!r}; "
+                                 f"valid: {', '.join(TOF_PARTS)}")
+        check_ranges(self, {"noise_scale": (0.0, MAX_NOISE_SCALE),
+                            "bias_mm": (-MAX_BIAS_MM, MAX_BIAS_MM),
+                            "dropout_probability": (0.0, 1.0)})
         if self.rays not in (1, 5):
             raise ValueError(f"rays must be 1 or 5, not {self.rays}")
 
@@ -124,9 +141,11 @@ class SimConfig:
     tof: ToFConfig = field(default_factory=ToFConfig)
 
     def __post_init__(self) -> None:
-        for name in ("physics_period_s", "control_period_s", "battery_voltage", "tyre_friction"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be positive, not {getattr(self, name)}")
+        check_ranges(self, {"physics_period_s": PHYSICS_PERIOD_RANGE_S,
+                            "control_period_s": CONTROL_PERIOD_RANGE_S,
+                            "battery_voltage": BATTERY_RANGE_V,
+                            "tyre_friction": TYRE_FRICTION_RANGE,
+                            "encoder_counts_per_rev": (1, 100_000)})
         ratio = self.control_period_s / self.physics_period_s
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(
@@ -134,8 +153,6 @@ class SimConfig:
                 f" physics_period_s ({self.physics_period_s})")
         if not 0 <= self.motor_mismatch < 0.5:
             raise ValueError(f"motor_mismatch must be within 0..0.5, not {self.motor_mismatch}")
-        if self.encoder_counts_per_rev < 1:
-            raise ValueError("encoder_counts_per_rev must be 1 or more")
         if self.scale not in ("", "classic", "halfsize"):
             raise ValueError(f"scale must be classic or halfsize, not {self.scale!r}")
 
