@@ -141,7 +141,13 @@ class MouseEnv(dm_env.Environment):
         return self._sim.cell_at(*self._sim.position())
 
     def _command(self, action) -> Command:
-        a = np.asarray(action, dtype=np.float64)
+        # text, complex numbers and masked arrays would convert, losing what they mean
+        if isinstance(action, np.ma.MaskedArray):
+            raise ValueError("action must be a plain array, not a masked array")
+        a = np.asarray(action)
+        if a.dtype.kind not in "biuf":
+            raise ValueError(f"action must be real PWM duties, not {a.dtype} values")
+        a = a.astype(np.float64)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,) (left, right PWM), not {a.shape}")
         if not np.all(np.isfinite(a)):
