@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import csv
 import io
+import multiprocessing
 import os
+import signal
 import statistics
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from . import maze as mazes
 from .errors import InputError
 from .runner import Mission, MissionConfig
+from .signals import STOP_SIGNALS
 
 TIMING_FIELDS = ("wall_time_s", "real_time_factor")
 
@@ -35,18 +37,34 @@ def maze_files(paths: Iterable[str | Path]) -> list[Path]:
     return files
 
 
+def _failed_row(path: str, failure: str) -> dict:
+    return {"file": path, "maze": Path(path).stem, "success": False, "failure": failure}
+
+
 def run_one(job: tuple[str, MissionConfig, int, str | None]) -> dict:
-    """One mission in a worker; a maze that cannot be read is a failed row, not a crash."""
+    """One mission in a worker. Any error of one maze (a file that cannot be read, a
+    maze the mouse cannot be built for, a crash) is a failed row, not the batch's end."""
     path, config, seed, strategy = job
     try:
         maze = mazes.load(path)
     except InputError as error:
-        return {"file": path, "maze": Path(path).stem, "success": False,
-                "failure": f"bad maze file: {error}"}
-    report = Mission(maze, config, seed=seed, strategy=strategy).run()
+        return _failed_row(path, f"bad maze file: {error}")
+    except Exception as error:  # any fault of one file is that row's failure
+        return _failed_row(path, f"bad maze file: {type(error).__name__}: {error}")
+    try:
+        report = Mission(maze, config, seed=seed, strategy=strategy).run()
+    except Exception as error:
+        return _failed_row(path, f"error: {type(error).__name__}: {error}")
     report["file"] = path
     report["shortest_path_cells"] = maze.shortest_path_length()
     return report
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C and a closed terminal to the parent, which ends the pool (by
+    SIGTERM, which therefore keeps its default action here)."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_DFL if signum == signal.SIGTERM else signal.SIG_IGN)
 
 
 def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: int = 0,
@@ -63,11 +81,18 @@ def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: i
             if progress:
                 progress(reports[-1])
         return reports
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for report in pool.map(run_one, work):
+    pool = multiprocessing.Pool(jobs, initializer=_worker_init)
+    try:
+        for report in pool.imap(run_one, work):
             reports.append(report)
             if progress:
                 progress(report)
+        pool.close()
+    except BaseException:
+        pool.terminate()  # an interrupt: the runs under way are dropped, not waited for
+        raise
+    finally:
+        pool.join()
     return reports
 
 
@@ -129,6 +154,11 @@ def pct(rate: float | None) -> str:
     return "-" if rate is None else f"{100 * rate:.1f}%"
 
 
+def _value(value) -> str:
+    """A median, "-" where no run gave one."""
+    return "-" if value is None else f"{value:g}"
+
+
 def format_summary(s: dict) -> str:
     rows = [
         ("runs", str(s["runs"])),
@@ -137,10 +167,10 @@ def format_summary(s: dict) -> str:
         ("exact wall map", pct(s["wall_map_exact_rate"])),
         ("shortest speedrun", pct(s["speedrun_shortest_rate"])),
         ("touches", str(s["touches_total"])),
-        ("median explore", f"{s['median_explore_steps']} cell moves, "
-                           f"{s['median_explore_time_s']} s"),
-        ("median speedrun", f"{s['median_speedrun_time_s']} s"),
-        ("median wall time", f"{s['median_wall_time_s']} s per run"),
+        ("median explore", f"{_value(s['median_explore_steps'])} cell moves, "
+                           f"{_value(s['median_explore_time_s'])} s"),
+        ("median speedrun", f"{_value(s['median_speedrun_time_s'])} s"),
+        ("median wall time", f"{_value(s['median_wall_time_s'])} s per run"),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:>{width}}  {v}" for k, v in rows)

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from . import maze as mazes
-from . import mazegen
+from . import mazegen, output, signals
 from .errors import InputError
 
 MAX_DRIVE_S = 3600.0
@@ -94,6 +94,7 @@ def cmd_maze_check(args) -> int:
 
 def cmd_maze_convert(args) -> int:
     maze = mazes.load(args.input)
+    output.check({"OUT": args.output}, (args.input,))
     try:
         mazes.save(maze, args.output)
     except ValueError as error:
@@ -109,7 +110,11 @@ def cmd_maze_generate(args) -> int:
     except ValueError as error:
         raise UsageError(str(error)) from None
     if args.output:
-        mazes.save(maze, args.output)
+        output.check({"--output": args.output})
+        try:
+            mazes.save(maze, args.output)
+        except ValueError as error:
+            raise InputError(args.output, None, str(error)) from None
     else:
         print(mazes.format_text(maze), end="")
     return 0
@@ -126,9 +131,10 @@ def cmd_world_export(args) -> int:
     from . import world
 
     maze = mazes.load(args.maze)
+    output.check({"--output": args.output}, (args.maze,))
     scale = world.scale_by_name(args.scale) if args.scale else None
     built = world.build(maze, scale)
-    mazes.write_atomic(args.output, built.to_xml().encode())
+    output.write(args.output, built.to_xml().encode())
     print(f"wrote {args.output}: {built.scale.name} scale, {built.model.ngeom} geoms")
     return 0
 
@@ -144,14 +150,14 @@ def cmd_drive(args) -> int:
             raise UsageError(f"--pwm values are -255..255, not {value}")
     if not 0 < args.seconds <= MAX_DRIVE_S:
         raise UsageError(f"--seconds must be within 0..{MAX_DRIVE_S:g}, not {args.seconds}")
-    check_writable(args.json)
+    output.check({"--json": args.json}, (args.maze, args.config))
     result = drive(maze, pwm, args.seconds, config, seed=args.seed)
     pose = result["pose"][-1] if result["pose"] else [float("nan")] * 3
     print(f"{args.seconds:g} s at PWM {pwm[0]}/{pwm[1]}: pose x={pose[0]:.3f} m "
           f"y={pose[1]:.3f} m yaw={pose[2]:.3f} rad, encoders {result['encoders'][-1]}, "
           f"touches {result['touches_total']}")
     if args.json:
-        mazes.write_atomic(args.json, json.dumps(result).encode())
+        output.write(args.json, json.dumps(result).encode())
     return 0
 
 
@@ -168,23 +174,6 @@ def _mission_maze(args) -> mazes.Maze:
     except ValueError as error:
         raise UsageError(str(error)) from None
     return maze.replace(name=f"generated-{width}x{height}-seed{args.seed}")
-
-
-def check_writable(*paths) -> None:
-    """Fail before a long run, not after it, when an output cannot be written."""
-    import os
-    from pathlib import Path
-
-    for path in paths:
-        if path is None:
-            continue
-        if Path(path).is_dir():
-            raise InputError(path, None, "cannot write here: it is a folder")
-        folder = Path(path).resolve().parent
-        if not folder.is_dir():
-            raise InputError(path, None, f"cannot write here: no folder {folder}")
-        if not os.access(folder, os.W_OK):
-            raise InputError(path, None, f"cannot write here: {folder} is not writable")
 
 
 def _with_time_limit(config, limit: float | None):
@@ -206,7 +195,9 @@ def cmd_run(args) -> int:
 
     maze = _mission_maze(args)
     config = _with_time_limit(load_config(args.config), args.time_limit)
-    check_writable(args.json, args.rrd)
+    output.check({"--json": args.json, "--rrd": args.rrd}, (args.maze, args.config))
+    if args.spawn:
+        _check_display()
     observer = None
     if args.rrd or args.spawn:
         from viz.recorder import Recorder
@@ -220,27 +211,41 @@ def cmd_run(args) -> int:
                           observer=observer)
     except ValueError as error:
         raise UsageError(str(error)) from None
-    interrupted = False
+    interrupted = None
     with _progress_bar(config.run.time_limit_s) as progress:
         try:
             report = mission.run(progress=progress)
         except KeyboardInterrupt as stop:
-            interrupted = True
+            interrupted = stop
             report = stop.args[0] if stop.args else mission.report()
     return _finish_run(args.json, report, format_summary(report), interrupted)
 
 
+def _check_display() -> None:
+    """``--spawn`` starts the Rerun viewer, a window: refuse it where none can open."""
+    import os
+
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        raise UsageError("--spawn needs a display for the Rerun viewer, and this session has "
+                         "none (DISPLAY and WAYLAND_DISPLAY are unset): write --rrd FILE "
+                         "and open it with 'rerun FILE' where there is one")
+
+
 def _write_report(path: str | None, report: dict) -> None:
     if path:
-        mazes.write_atomic(path, (json.dumps(report, indent=2) + "\n").encode())
+        output.write(path, (json.dumps(report, indent=2) + "\n").encode())
 
 
-def _finish_run(path: str | None, report: dict, summary: str, interrupted: bool) -> int:
+def _finish_run(path: str | None, report: dict, summary: str,
+                interrupted: BaseException | None) -> int:
     """Write the report, print its summary; the exit status of a run."""
+    signals.stopping()
     _write_report(path, report)
     print(summary)
-    if interrupted:
-        return 130
+    if interrupted is not None:
+        print("mousesim: interrupted", file=sys.stderr)
+        return signals.exit_status(interrupted)
     return 0 if report["success"] else 1
 
 
@@ -260,14 +265,14 @@ def cmd_mms(args) -> int:
         raise UsageError(f"--cwd {args.cwd}: no such folder")
     maze = mazes.load(args.maze)
     config = _with_time_limit(load_config(args.config), args.time_limit)
-    check_writable(args.json, args.rrd)
+    output.check({"--json": args.json, "--rrd": args.rrd}, (args.maze, args.config))
     observer = None
     if args.rrd:
         from viz.recorder import MmsRecorder
 
         observer = MmsRecorder(args.rrd)
     session = MmsSession(maze, config, seed=args.seed, walls=args.walls, observer=observer)
-    interrupted = False
+    interrupted = None
     try:
         report = run_program(session, program, cwd=args.cwd, watchdog_s=args.watchdog)
     except ProgramError as error:
@@ -278,7 +283,7 @@ def cmd_mms(args) -> int:
         _write_report(args.json, report)
         raise UsageError(str(error)) from None
     except KeyboardInterrupt as stop:
-        interrupted = True
+        interrupted = stop
         report = stop.args[0]
     return _finish_run(args.json, report, format_mms_summary(report), interrupted)
 
@@ -295,7 +300,7 @@ def cmd_batch(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be 1 or more, not {args.jobs}")
     config = _with_time_limit(load_config(args.config), args.time_limit)
-    check_writable(args.json, args.csv)
+    output.check({"--json": args.json, "--csv": args.csv}, (args.config, *files))
     from controllers.config import FirmwareConfig
 
     if args.strategy:
@@ -311,24 +316,26 @@ def cmd_batch(args) -> int:
         bar.set_postfix_str(f"{sum(not r['success'] for r in done)} failed", refresh=False)
         bar.update(1)
 
-    interrupted = False
+    interrupted = None
     try:
+        signals.go_live()
         batch.run_batch(files, config, seed=args.seed, strategy=args.strategy,
                         jobs=args.jobs, progress=progress)
-    except KeyboardInterrupt:
-        interrupted = True  # keep the runs that finished
+    except KeyboardInterrupt as stop:
+        interrupted = stop  # keep the runs that finished
     finally:
+        signals.stopping()
         bar.close()
     summary = batch.summary(done)
     if args.json:
-        mazes.write_atomic(args.json, (json.dumps({"summary": summary, "runs": done},
+        output.write(args.json, (json.dumps({"summary": summary, "runs": done},
                                                   indent=1) + "\n").encode())
     if args.csv:
-        mazes.write_atomic(args.csv, batch.to_csv(done).encode())
+        output.write(args.csv, batch.to_csv(done).encode())
     print(batch.format_summary(summary))
     if interrupted:
-        print(f"interrupted: {len(done)} of {len(files)} mazes run", file=sys.stderr)
-        return 130
+        print(f"mousesim: interrupted: {len(done)} of {len(files)} mazes run", file=sys.stderr)
+        return signals.exit_status(interrupted)
     return 0 if all(r["success"] for r in done) else 1
 
 
@@ -344,7 +351,8 @@ def cmd_tune(args) -> int:
     if args.trials < 1 or args.jobs < 1:
         raise UsageError("--trials and --jobs must be 1 or more")
     base = load_config(args.config)
-    check_writable(args.out)
+    output.check({"--out": args.out, "--journal": None if args.storage else args.journal},
+                 (args.config, *files))
     for f in files:
         mazes.load(f)  # a bad maze file is reported now, not in a worker
     study = tune.tune(files, args.trials, jobs=args.jobs, storage=args.storage,
@@ -356,7 +364,7 @@ def cmd_tune(args) -> int:
     # the tuned speeds were tried on both mice: the half-size mouse's table gets them too
     lines += ["[halfsize]"] + [f"{name} = {best.params[name]!r}" for name in tune.SEARCH_SPACE
                                if name in HALF_SIZE_FIELDS]
-    mazes.write_atomic(args.out, ("\n".join(lines) + "\n").encode())
+    output.write(args.out, ("\n".join(lines) + "\n").encode())
     print(f"best score {best.value:.2f} (trial {best.number}); parameters in {args.out}")
     return 0
 
@@ -458,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spawn", action="store_true", help="stream to a live Rerun viewer")
     p.add_argument("--rrd-rate", type=float, default=50.0,
                    help="poses and plots per simulated second in the recording (default 50)")
-    p.set_defaults(func=cmd_run)
+    p.set_defaults(func=cmd_run, holds_signals=True)
 
     p = commands.add_parser(
         "mms", help="run a program written for mms (any language) on the physical mouse",
@@ -478,7 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--watchdog", type=float, default=60.0,
                    help="wall-clock seconds the program may go without a command (default 60)")
     p.add_argument("program", nargs=argparse.REMAINDER, metavar="-- PROGRAM [ARGS...]")
-    p.set_defaults(func=cmd_mms)
+    p.set_defaults(func=cmd_mms, holds_signals=True)
 
     p = commands.add_parser("batch", help="missions on every maze of files and folders")
     p.add_argument("paths", nargs="+", metavar="PATH")
@@ -489,7 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, help="simulated seconds per run (default 600)")
     p.add_argument("--json", help="write the summary and every run report here")
     p.add_argument("--csv", help="write one row per run here")
-    p.set_defaults(func=cmd_batch)
+    p.set_defaults(func=cmd_batch, holds_signals=True)
 
     p = commands.add_parser("tune", help="tune the firmware's parameters with Optuna")
     p.add_argument("--mazes", nargs="+", required=True, metavar="PATH")
@@ -506,16 +514,46 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; the exit status. SIGINT, SIGTERM and SIGHUP stop a command
+    cleanly (see :mod:`mousesim.signals`) when it runs in the main thread.
+
+    Called with ``argv`` (in-process, by a script or a test) it puts the previous
+    signal handlers back when done; as the program (no ``argv``) it keeps its own to
+    the end, so a late Ctrl-C cannot kill it while it exits."""
+    import signal
+    import threading
+
+    handlers = None
+    if threading.current_thread() is threading.main_thread():
+        handlers = {s: signal.getsignal(s) for s in signals.STOP_SIGNALS}
+        signals.install()
+    try:
+        return _main(argv)
+    finally:
+        if handlers:
+            for signum, handler in handlers.items():
+                # as the program: ignored to the end, since Python's own exit would put
+                # back the default action, and a late Ctrl-C would kill the process
+                signal.signal(signum, handler if argv is not None else signal.SIG_IGN)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-        return args.func(args)
+        if not getattr(args, "holds_signals", False):
+            signals.go_live()
+        status = args.func(args)
+        if signals.pending() is not None:  # arrived after the work, before its end
+            signals.go_live()
+        return status
     except InputError as error:
+        signals.stopping()
         print(f"mousesim: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
+        signals.stopping()
         print("mousesim: interrupted", file=sys.stderr)
-        return 130
+        return signals.exit_status(stop)
     except BrokenPipeError:
         return 0
-

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tempfile
 from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -475,25 +474,7 @@ def dumps(maze: Maze, suffix: str) -> bytes:
 
 def save(maze: Maze, path: str | os.PathLike) -> None:
     """Write a maze file atomically: a failure leaves no partial file behind."""
-    path = Path(path)
-    write_atomic(path, dumps(maze, _suffix(path)))
+    from . import output
 
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=f".{path.name}.",
-                                   suffix=".tmp")
-    except OSError as error:
-        raise InputError(path, None, f"cannot write here: {error.strerror}") from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except IsADirectoryError:
-        Path(tmp).unlink(missing_ok=True)
-        raise InputError(path, None, "cannot write here: it is a folder") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    output.write(path, dumps(maze, _suffix(path)))

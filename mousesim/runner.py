@@ -25,6 +25,7 @@ from controllers.config import (
 from controllers.firmware import MouseFirmware
 from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Firmware, Telemetry
 
+from . import signals
 from .maze import Maze
 from .sim import PhysicsWarning, SimConfig, Simulator
 
@@ -158,7 +159,7 @@ class Mission:
         """The mission's phase as the runner sees it (the firmware's PHASES)."""
         self.telemetry = self.firmware.telemetry()
         self.failure: str | None = None
-        self.interrupted = False
+        self.interrupted: KeyboardInterrupt | None = None
         self._explore_end_s: float | None = None
         self._speedrun_start_s: float | None = None
         self._speedrun_end_s: float | None = None
@@ -188,6 +189,7 @@ class Mission:
             self.observer.start(sim, self.telemetry)
         next_progress = 0.0
         try:
+            signals.go_live()  # a stop signal held during the setup ends the run here
             while True:
                 try:
                     command = firmware.loop(readings)
@@ -218,15 +220,17 @@ class Mission:
                     break
         except PhysicsWarning as error:
             self.failure = f"physics: {error}"
-        except KeyboardInterrupt:
-            self.interrupted = True
+        except KeyboardInterrupt as stop:
+            self.interrupted = stop
             self.failure = f"interrupted during the {self.phase}"
         self.wall_time_s = time.perf_counter() - wall_start
-        report = self.report()
-        if self.observer:
-            self.observer.finish(report)
-        if self.interrupted:
-            raise KeyboardInterrupt(report)
+        with signals.held():  # the recording is finished whole
+            report = self.report()
+            if self.observer:
+                self.observer.finish(report)
+        if self.interrupted is not None:
+            self.interrupted.args = (report,)  # the same stop, so its signal is kept
+            raise self.interrupted
         return report
 
     def _on_cell(self, cell) -> None:

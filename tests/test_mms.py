@@ -293,7 +293,8 @@ def test_ctrl_c_ends_the_program_and_keeps_the_report(tmp_path):
          str(rrd), "--", sys.executable, str(PROGRAMS / "left_wall.py"), "100000"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
-    while time.time() < deadline and not rrd.exists():  # the session has started
+    # the session has started once the recording is being written beside its name
+    while time.time() < deadline and not list(tmp_path.glob(".run.rrd.*.tmp")):
         time.sleep(0.2)
     time.sleep(2.0)  # some cells into the run
     proc.send_signal(signal.SIGINT)

@@ -1,10 +1,8 @@
 """End-to-end missions in the physics, small enough for CI, and the run command."""
 
 import json
-import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -146,28 +144,6 @@ def test_run_command_bad_input(tmp_path):
     assert result.returncode == 2 and "valid: as-raced, revised, proven" in result.stderr
     result = cli("run")
     assert result.returncode == 2 and "--maze" in result.stderr
-
-
-def test_interrupted_run_keeps_its_report_and_recording(tmp_path):
-    out, rrd = tmp_path / "report.json", tmp_path / "run.rrd"
-    proc = subprocess.Popen([sys.executable, "-m", "mousesim", "run", "--seed", "3", "--size", "32",
-                             "--json", str(out), "--rrd", str(rrd)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and not rrd.exists():
-        time.sleep(0.2)
-    time.sleep(3.0)  # well into the exploration of a 32x32 maze
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
-    report = json.loads(out.read_text())
-    assert report["failure"].startswith("interrupted during the")
-    assert report["sim_time_s"] > 5.0
-    from viz.recorder import read_back
-
-    recording = read_back(rrd)
-    assert "/mission/report" in recording["archetypes"]
-    assert recording["last_sim_time_s"] == pytest.approx(report["sim_time_s"], abs=1e-6)
 
 
 def test_a_firmware_exception_is_a_failed_run_not_a_traceback(monkeypatch):

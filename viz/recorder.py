@@ -33,6 +33,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from controllers.hal import UNREACHABLE
+from mousesim import output
 
 TIMELINE = "sim_time"
 FLUSH_SAMPLES = 100
@@ -112,6 +113,7 @@ class Recorder:
         self._wall_truth = None
         self._changes_key = None
         self._closed = False
+        self._staged: output.Staged | None = None
 
     # -- the observer protocol ---------------------------------------------------
 
@@ -122,7 +124,9 @@ class Recorder:
     def start(self, sim, telemetry) -> None:
         blueprint = self.blueprint()
         if self.path is not None:
-            self.rec.save(self.path, default_blueprint=blueprint)
+            # written beside the file and renamed onto it when complete
+            self._staged = output.Staged(self.path)
+            self.rec.save(self._staged.temp, default_blueprint=blueprint)
         if self.spawn:
             self.rec.spawn(default_blueprint=blueprint)
         self.sim = sim
@@ -169,6 +173,8 @@ class Recorder:
         self._closed = True
         self.rec.flush()
         self.rec.disconnect()
+        if self._staged is not None:
+            self._staged.commit()
 
     # -- static ----------------------------------------------------------------------
 

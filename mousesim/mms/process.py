@@ -20,6 +20,7 @@ import threading
 from collections.abc import Sequence
 from pathlib import Path
 
+from .. import signals
 from .session import MmsSession, StopSession
 
 WATCHDOG_S = 60.0
@@ -62,17 +63,20 @@ def run_program(session: MmsSession, argv: Sequence[str], *, cwd: str | Path | N
                               daemon=True)
     stderr.start()
     ended = "the program exited"
+    stop: KeyboardInterrupt | None = None
     try:
+        signals.go_live()  # a stop signal held during the setup ends the run here
         ended = _converse(session, responses, lines, watchdog_s, max_commands)
-    except KeyboardInterrupt:
-        ended = "interrupted"
+    except KeyboardInterrupt as interrupt:
+        ended, stop = "interrupted", interrupt
     finally:
         exit_code = _stop(process)
         stderr.join(timeout=STOP_WAIT_S)
     report = session.report(ended=ended, program=argv, exit_code=exit_code)
     session.finish(report)
-    if ended == "interrupted":
-        raise KeyboardInterrupt(report)
+    if stop is not None:
+        stop.args = (report,)  # the same stop, so its signal is kept
+        raise stop
     return report
 
 
