@@ -340,8 +340,6 @@ def cmd_batch(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from pathlib import Path
-
     from . import batch, tune
     from .runner import HALF_SIZE_FIELDS, load_config
 
@@ -351,10 +349,15 @@ def cmd_tune(args) -> int:
     if args.trials < 1 or args.jobs < 1:
         raise UsageError("--trials and --jobs must be 1 or more")
     base = load_config(args.config)
-    output.check({"--out": args.out, "--journal": None if args.storage else args.journal},
-                 (args.config, *files))
+    journal = None if args.storage else Path(args.journal)
+    if journal is not None and not journal.parent.exists():
+        journal = None  # its folder is made when the study starts (out/ by default)
+    output.check({"--out": args.out, "--journal": journal}, (args.config, *files))
     for f in files:
         mazes.load(f)  # a bad maze file is reported now, not in a worker
+    problem = tune.storage_problem(args.storage)
+    if problem:
+        raise UsageError(f"--storage {args.storage}: {problem}")
     study = tune.tune(files, args.trials, jobs=args.jobs, storage=args.storage,
                       study_name=args.study, base=base, default_path=Path(args.journal))
     best = study.best_trial

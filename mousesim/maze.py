@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -197,6 +198,10 @@ def default_goals(width: int, height: int) -> tuple[Cell, ...]:
 TEXT_CELL_MARKS = {"S", "G"}
 
 
+MIN_TEXT_LINES = 3
+"""A post line, a line of cells, a post line: the smallest maze text."""
+
+
 def parse_text(text: str, path: str | os.PathLike | None = None) -> Maze:
     """Parse the mazefiles text format; raise :class:`MazeFormatError` on bad input."""
     if "\x00" in text:
@@ -213,6 +218,10 @@ def parse_text(text: str, path: str | os.PathLike | None = None) -> Maze:
                 raise MazeFormatError(
                     path, f"line {i + 1}, column {j + 1}", f"unexpected character {ch!r}"
                 )
+    if len(lines) < MIN_TEXT_LINES:
+        raise MazeFormatError(
+            path, f"line {len(lines) + 1}", "the maze is truncated: it needs a post line, "
+            "a line of cells and a post line at least")
     columns = len(lines[0].rstrip())
     if columns < 5 or (columns - 1) % 4:
         raise MazeFormatError(
@@ -324,6 +333,10 @@ def format_text(maze: Maze, path_cells: Iterable[Cell] = ()) -> str:
 # -- mms .num format -------------------------------------------------------------
 
 
+NUM_FIELD = re.compile(r"-?[0-9]+")
+"""A whole number of a .num line (ASCII digits: ``str.isdigit`` takes superscripts)."""
+
+
 def parse_num(text: str, path: str | os.PathLike | None = None) -> Maze:
     """Parse the mms ``.num`` format: ``x y N E S W`` per cell, 1 for a wall."""
     if "\x00" in text:
@@ -334,7 +347,7 @@ def parse_num(text: str, path: str | os.PathLike | None = None) -> Maze:
         if not line.strip():
             continue
         fields = line.split()
-        if len(fields) != 6 or not all(f.lstrip("-").isdigit() for f in fields):
+        if len(fields) != 6 or not all(NUM_FIELD.fullmatch(f) for f in fields):
             raise MazeFormatError(path, f"line {number}", f"expected 'x y N E S W', got {line!r}")
         x, y, *bits = (int(f) for f in fields)
         if any(b not in (0, 1) for b in bits):

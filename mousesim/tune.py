@@ -80,6 +80,17 @@ def storage_for(url: str | None, default_path: Path) -> optuna.storages.BaseStor
     return optuna.storages.journal.JournalStorage(backend)
 
 
+def storage_problem(url: str | None) -> str | None:
+    """Why the study's storage cannot be opened, or None (an RDB URL is connected to)."""
+    if not (url and "://" in url):
+        return None
+    try:
+        optuna.storages.RDBStorage(url)
+    except Exception as error:  # a bad URL, a missing driver, a server that does not answer
+        return f"{type(error).__name__}: {str(error).splitlines()[0]}"
+    return None
+
+
 def _worker(args) -> None:
     storage_url, default_path, study_name, files, trials, base, seed = args
     optuna.logging.set_verbosity(optuna.logging.WARNING)

@@ -148,3 +148,18 @@ def test_num_rejects_one_sided_walls():
     lines[0] = "0 0 1 0 1 1"
     with pytest.raises(MazeFormatError, match="line 1"):
         mz.parse_num("\n".join(lines))
+
+
+@pytest.mark.parametrize("text, where", [("o---o---o\n", "line 2"), ("o---o\n\n\n", "line 2"),
+                                         ("o---o\n|   |\n", "line 3")])
+def test_a_text_maze_without_a_row_of_cells_is_a_format_error(text, where):
+    with pytest.raises(MazeFormatError, match="truncated") as caught:
+        mz.parse_text(text, "m.txt")
+    assert caught.value.where == where
+
+
+@pytest.mark.parametrize("field", ["--1", "1-", "²", "+1", "0x1"])
+def test_a_num_field_that_is_not_a_whole_number_names_its_line(field):
+    with pytest.raises(MazeFormatError, match="expected 'x y N E S W'") as caught:
+        mz.parse_num(f"0 0 1 0 1 1\n0 1 0 {field} 1 1\n", "m.num")
+    assert caught.value.where == "line 2"
