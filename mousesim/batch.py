@@ -25,15 +25,18 @@ TIMING_FIELDS = ("wall_time_s", "real_time_factor")
 
 
 def maze_files(paths: Iterable[str | Path]) -> list[Path]:
-    """The maze files named, and those inside the folders named, sorted within each folder."""
+    """The maze files named (or bundled mazes by name), and those inside the folders
+    named, sorted within each folder."""
     files: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir():
             files.extend(sorted(f for f in p.rglob("*") if f.suffix.lower() in mazes.FORMATS))
         elif p.exists():
             files.append(p)
+        elif p.parent == Path(".") and p.stem in mazes.bundled():
+            files.append(mazes.find(p))
         else:
-            raise InputError(p, None, "no such file or folder")
+            raise InputError(p, None, "no such file or folder, and no bundled maze of that name")
     return files
 
 

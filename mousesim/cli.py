@@ -46,9 +46,17 @@ def parse_size(text: str) -> tuple[int, int]:
     return (w, h)
 
 
+def maze_path(text: str) -> Path:
+    """A maze argument: a file, or the name of a bundled maze (``mousesim maze list``)."""
+    try:
+        return mazes.find(text)
+    except InputError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
 def _maze_entry(path: str, maze: mazes.Maze) -> dict:
     return {
-        "file": path,
+        "file": str(path),
         "size": [maze.width, maze.height],
         "start": list(maze.start),
         "goal": [list(g) for g in maze.goals],
@@ -64,6 +72,16 @@ def cmd_maze_show(args) -> int:
         print("no path from the start to the goal")
     else:
         print(f"shortest path: {len(path) - 1} cell moves (* marks it)")
+    return 0
+
+
+def cmd_maze_list(args) -> int:
+    for name, path in mazes.bundled().items():
+        maze = mazes.load(path)
+        scale = "classic" if max(maze.size) <= 16 else "half-size"
+        print(f"{name:28} {maze.width}x{maze.height} {scale}, shortest path "
+              f"{maze.shortest_path_length()} cell moves")
+    print(f"(sources: {mazes.BUNDLED_DIR / 'README.md'})")
     return 0
 
 
@@ -164,10 +182,12 @@ def cmd_drive(args) -> int:
 def _mission_maze(args) -> mazes.Maze:
     if args.maze and args.seed is not None:
         raise UsageError("give --maze FILE or --seed N, not both")
+    if args.maze is None and args.seed is None:
+        args.maze = mazes.find(mazes.DEFAULT_MAZE)
+        print(f"no --maze or --seed given: the bundled {mazes.DEFAULT_MAZE} "
+              "(python -m mousesim maze list shows the others)")
     if args.maze:
         return mazes.load(args.maze)
-    if args.seed is None:
-        raise UsageError("give --maze FILE or --seed N")
     width, height = args.size
     try:
         maze = mazegen.generate(args.seed, width, height)
@@ -412,18 +432,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     maze = commands.add_parser("maze", help="read, check, convert and generate mazes")
     maze_commands = maze.add_subparsers(dest="maze_command", required=True, parser_class=_Parser)
+    p = maze_commands.add_parser("list", help="the contest mazes bundled with mousesim")
+    p.set_defaults(func=cmd_maze_list)
     p = maze_commands.add_parser("show", help="print a maze and its shortest path")
-    p.add_argument("file")
+    p.add_argument("file", type=maze_path)
     p.set_defaults(func=cmd_maze_show)
     p = maze_commands.add_parser("info", help="size, start, goal and shortest path of mazes")
-    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("files", nargs="+", metavar="FILE", type=maze_path)
     p.add_argument("--json", action="store_true", help="print a JSON list")
     p.set_defaults(func=cmd_maze_info)
     p = maze_commands.add_parser("check", help="say what makes mazes illegal (exit 1 if any is)")
-    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("files", nargs="+", metavar="FILE", type=maze_path)
     p.set_defaults(func=cmd_maze_check)
     p = maze_commands.add_parser("convert", help="convert between .txt, .num and .maz")
-    p.add_argument("input")
+    p.add_argument("input", type=maze_path)
     p.add_argument("output")
     p.set_defaults(func=cmd_maze_convert)
     p = maze_commands.add_parser("generate", help="a seeded contest-legal maze")
@@ -441,14 +463,14 @@ def build_parser() -> argparse.ArgumentParser:
     world_commands = world.add_subparsers(dest="world_command", required=True,
                                           parser_class=_Parser)
     p = world_commands.add_parser("export", help="write the compiled world as MJCF")
-    p.add_argument("--maze", required=True)
+    p.add_argument("--maze", required=True, type=maze_path)
     p.add_argument("--scale", choices=["classic", "halfsize"],
                    help="maze scale (default: classic up to 16x16, half-size above)")
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_world_export)
 
     p = commands.add_parser("drive", help="open-loop driving at fixed PWM (system identification)")
-    p.add_argument("--maze", required=True)
+    p.add_argument("--maze", required=True, type=maze_path)
     p.add_argument("--pwm", type=int, nargs=2, required=True, metavar=("LEFT", "RIGHT"))
     p.add_argument("--seconds", type=float, required=True)
     p.add_argument("--seed", type=int, default=0)
@@ -457,7 +479,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_drive)
     p = commands.add_parser("run", help="the whole mission: explore, return, speedrun")
     source = p.add_argument_group("maze (one of)")
-    source.add_argument("--maze", help="a maze file (.txt, .num, .maz)")
+    source.add_argument("--maze", type=maze_path,
+                        help="a maze file (.txt, .num, .maz) or a bundled maze's name "
+                             f"(default: {mazes.DEFAULT_MAZE})")
     source.add_argument("--seed", type=int, help="generate a maze with this seed (also seeds "
                         "the simulation's imperfections)")
     p.add_argument("--size", type=parse_size, default=(16, 16), help="with --seed: 16, 32 or WxH")
@@ -476,7 +500,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run PROGRAM, an algorithm written for mackorone/mms, on the simulated "
                     "mouse: its commands are answered by the mouse's sensors and motion in "
                     "MuJoCo. Exit status 0 when the mouse reached the goal, 1 when not.")
-    p.add_argument("--maze", required=True, help="a maze file (.txt, .num, .maz)")
+    p.add_argument("--maze", required=True, type=maze_path,
+                   help="a maze file (.txt, .num, .maz) or a bundled maze's name")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulation's imperfections")
     p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
     p.add_argument("--walls", choices=("sensed", "truth"), default="sensed",

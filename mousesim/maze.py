@@ -218,16 +218,16 @@ def parse_text(text: str, path: str | os.PathLike | None = None) -> Maze:
                 raise MazeFormatError(
                     path, f"line {i + 1}, column {j + 1}", f"unexpected character {ch!r}"
                 )
-    if len(lines) < MIN_TEXT_LINES:
-        raise MazeFormatError(
-            path, f"line {len(lines) + 1}", "the maze is truncated: it needs a post line, "
-            "a line of cells and a post line at least")
     columns = len(lines[0].rstrip())
     if columns < 5 or (columns - 1) % 4:
         raise MazeFormatError(
             path, "line 1", f"a post line must have 4*W+1 characters, this one has {columns}"
         )
     width = (columns - 1) // 4
+    if len(lines) < MIN_TEXT_LINES:
+        raise MazeFormatError(
+            path, f"line {len(lines) + 1}", "the maze is truncated: it needs a post line, "
+            "a line of cells and a post line at least")
     if len(lines) % 2 == 0:
         raise MazeFormatError(
             path, f"line {len(lines)}", "the maze is truncated: it must end with a post line"
@@ -474,6 +474,31 @@ def load(
         return maze.replace(**changes) if changes else maze
     except ValueError as error:
         raise MazeFormatError(path, None, str(error)) from None
+
+
+BUNDLED_DIR = Path(__file__).with_name("mazes")
+"""Contest mazes that ship with mousesim (their sources in its README.md)."""
+DEFAULT_MAZE = "AAMC15Maze"
+"""The bundled maze a mission runs on when none is named."""
+
+
+def bundled() -> dict[str, Path]:
+    """The bundled mazes by name (the file name without its extension)."""
+    return {p.stem: p for p in sorted(BUNDLED_DIR.iterdir()) if p.suffix.lower() in FORMATS}
+
+
+def find(name: str | os.PathLike) -> Path:
+    """A maze file's path: ``name`` itself when it exists, else the bundled maze of that
+    name (``AAMC15Maze`` or ``AAMC15Maze.txt``)."""
+    path = Path(name)
+    if path.exists() or path.parent != Path("."):
+        return path
+    known = bundled()
+    stem = path.stem if path.suffix.lower() in FORMATS else path.name
+    if stem in known:
+        return known[stem]
+    raise MazeFormatError(path, None, "no such file, and no bundled maze of that name "
+                          "(python -m mousesim maze list shows them)")
 
 
 def dumps(maze: Maze, suffix: str) -> bytes:

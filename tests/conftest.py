@@ -2,8 +2,12 @@ from pathlib import Path
 
 import pytest
 
+from mousesim.maze import find
+
 ROOT = Path(__file__).resolve().parent.parent
 SHARED_MAZES = ROOT.parent / "shared" / "mazes"
+AAMC15 = find("AAMC15Maze")
+"""A contest maze bundled with mousesim: tests that use it run everywhere."""
 
 
 def maze_files(*groups: str) -> list[Path]:

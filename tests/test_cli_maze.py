@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+from conftest import AAMC15
 
 from mousesim import maze as mz
 from mousesim import mazegen
@@ -21,7 +22,7 @@ def run(*args, cwd=None):
 
 
 def test_info_json(shared_mazes):
-    files = [shared_mazes / "classic" / "AAMC15Maze.txt", shared_mazes / "classic" / "001.txt"]
+    files = [AAMC15, shared_mazes / "classic" / "001.txt"]
     result = run("maze", "info", *files, "--json")
     assert result.returncode == 0, result.stderr
     info = json.loads(result.stdout)
@@ -32,10 +33,10 @@ def test_info_json(shared_mazes):
     assert info[1]["shortest_path_cells"] is None
 
 
-def test_show_marks_the_path(shared_mazes):
-    result = run("maze", "show", shared_mazes / "classic" / "AAMC15Maze.txt")
+def test_show_marks_the_path():
+    result = run("maze", "show", AAMC15)
     assert result.returncode == 0
-    moves = mz.load(shared_mazes / "classic" / "AAMC15Maze.txt").shortest_path_length()
+    moves = mz.load(AAMC15).shortest_path_length()
     # the path's cells less the start (S) and the goal cell it ends in (G)
     drawing = result.stdout.splitlines()[:33]
     assert sum(line.count("*") for line in drawing) == moves - 1
@@ -52,8 +53,8 @@ def test_check_exit_status(shared_mazes, tmp_path):
     assert "001.txt: no path from the start to the goal" in bad.stdout
 
 
-def test_convert_between_all_formats(tmp_path, shared_mazes):
-    source = shared_mazes / "classic" / "AAMC15Maze.txt"
+def test_convert_between_all_formats(tmp_path):
+    source = AAMC15
     maze = mz.load(source)
     for suffix in (".num", ".maz", ".txt"):
         out = tmp_path / f"m{suffix}"
@@ -139,8 +140,8 @@ def test_usage_errors_are_one_line():
     assert result.returncode == 2 and "Traceback" not in result.stderr
 
 
-def test_unwritable_output_is_one_line(tmp_path, shared_mazes):
-    maze = shared_mazes / "classic" / "AAMC15Maze.txt"
+def test_unwritable_output_is_one_line(tmp_path):
+    maze = AAMC15
     for args in (("maze", "convert", maze, tmp_path / "no" / "m.num"),
                  ("world", "export", "--maze", maze, "-o", tmp_path / "no" / "w.xml"),
                  ("run", "--maze", maze, "--json", tmp_path / "no" / "r.json")):

@@ -1,7 +1,7 @@
 from collections import deque
 
 import pytest
-from conftest import maze_files
+from conftest import AAMC15, maze_files
 
 from mousesim import maze as mz
 from mousesim.maze import EAST, NORTH, SOUTH, WEST, Maze, MazeFormatError
@@ -62,13 +62,13 @@ def test_every_shared_maze_round_trips_and_paths_agree(path):
         assert (back.horizontal, back.vertical) == (maze.horizontal, maze.vertical)
 
 
-def test_shared_maze_collection_is_there(shared_mazes):
+def test_shared_maze_collection_is_there():
     assert len(maze_files("classic")) > 100
     assert len(maze_files("halfsize")) > 10
 
 
 def test_known_maze_facts(shared_mazes):
-    maze = mz.load(shared_mazes / "classic" / "AAMC15Maze.txt")
+    maze = mz.load(AAMC15)
     assert maze.size == (16, 16)
     assert maze.start == (0, 0)
     assert maze.goals == ((7, 7), (7, 8), (8, 7), (8, 8))
@@ -96,11 +96,11 @@ def test_defaults_when_the_file_has_no_marks(shared_mazes):
     assert mz.default_goals(5, 6) == ((2, 2), (2, 3))
 
 
-def test_start_and_goal_overrides(shared_mazes):
-    maze = mz.load(shared_mazes / "classic" / "AAMC15Maze.txt", start=(1, 0), goals=[(3, 3)])
+def test_start_and_goal_overrides():
+    maze = mz.load(AAMC15, start=(1, 0), goals=[(3, 3)])
     assert maze.start == (1, 0) and maze.goals == ((3, 3),)
     with pytest.raises(MazeFormatError, match="outside"):
-        mz.load(shared_mazes / "classic" / "AAMC15Maze.txt", goals=[(16, 3)])
+        mz.load(AAMC15, goals=[(16, 3)])
 
 
 def closed_box(width, height, **kwargs) -> Maze:

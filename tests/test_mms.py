@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import SHARED_MAZES
+from conftest import AAMC15
 
 from mousesim import maze as mazes
 from mousesim import mazegen
@@ -181,8 +181,8 @@ def test_a_c_program_drives_the_mouse_the_same_way(tmp_path):
     assert in_c["sim_time_s"] == in_python["sim_time_s"]  # the same moves, bit for bit
 
 
-def test_the_floodfill_example_reaches_the_centre_of_a_contest_maze(shared_mazes):
-    maze = mazes.load(shared_mazes / "classic" / "AAMC15Maze.txt")
+def test_the_floodfill_example_reaches_the_centre_of_a_contest_maze():
+    maze = mazes.load(AAMC15)
     report = run_program(MmsSession(maze, walls="sensed"),
                          [sys.executable, str(ROOT / "examples" / "mms_floodfill.py")],
                          echo_stderr=False)
@@ -284,12 +284,10 @@ def test_the_recording_draws_the_programs_maze(tmp_path):
 
 
 def test_ctrl_c_ends_the_program_and_keeps_the_report(tmp_path):
-    if not SHARED_MAZES.is_dir():
-        pytest.skip(f"no contest mazes at {SHARED_MAZES}")
     out, rrd = tmp_path / "run.json", tmp_path / "run.rrd"
     proc = subprocess.Popen(
         [sys.executable, "-m", "mousesim", "mms", "--maze",
-         str(SHARED_MAZES / "classic" / "AAMC15Maze.txt"), "--json", str(out), "--rrd",
+         str(AAMC15), "--json", str(out), "--rrd",
          str(rrd), "--", sys.executable, str(PROGRAMS / "left_wall.py"), "100000"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120

@@ -16,6 +16,7 @@ def test_wheel_holds_packages_and_models(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     for required in ("mousesim/cli.py", "mousesim/sim.py", "controllers/firmware.py",
                      "viz/recorder.py", "models/mouse.xml", "models/scene.xml",
-                     "models/README.md", "models/__init__.py"):
+                     "models/README.md", "models/__init__.py", "mousesim/mazes/AAMC15Maze.txt",
+                     "mousesim/mazes/README.md"):
         assert required in names, required
     assert not any(n.startswith("tests/") for n in names)

@@ -142,8 +142,16 @@ def test_run_command_bad_input(tmp_path):
     assert "Traceback" not in result.stderr and not (tmp_path / "r.json").exists()
     result = cli("run", "--seed", 1, "--strategy", "random")
     assert result.returncode == 2 and "valid: as-raced, revised, proven" in result.stderr
-    result = cli("run")
-    assert result.returncode == 2 and "--maze" in result.stderr
+    result = cli("run", "--maze", "no-such-maze")
+    assert result.returncode == 2 and "no bundled maze of that name" in result.stderr
+
+
+def test_run_with_no_maze_runs_the_bundled_default(tmp_path):
+    out = tmp_path / "r.json"
+    result = cli("run", "--time-limit", 2, "--json", out)
+    assert "the bundled AAMC15Maze" in result.stdout
+    report = json.loads(out.read_text())
+    assert report["maze"] == "AAMC15Maze" and report["sim_time_s"] == pytest.approx(2.0)
 
 
 def test_a_firmware_exception_is_a_failed_run_not_a_traceback(monkeypatch):
