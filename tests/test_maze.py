@@ -62,7 +62,7 @@ def test_every_shared_maze_round_trips_and_paths_agree(path):
         assert (back.horizontal, back.vertical) == (maze.horizontal, maze.vertical)
 
 
-def test_shared_maze_collection_is_there():
+def test_shared_maze_collection_is_there(shared_mazes):
     assert len(maze_files("classic")) > 100
     assert len(maze_files("halfsize")) > 10
 

@@ -162,3 +162,11 @@ def test_a_firmware_exception_is_a_failed_run_not_a_traceback(monkeypatch):
     report = Mission(mazegen.generate(3, 5, 5), seed=0).run()
     assert not report["success"]
     assert report["failure"] == "firmware error: ZeroDivisionError: division by zero"
+
+
+def test_spawn_without_a_display_is_refused_before_the_run(tmp_path, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    result = cli("run", "--seed", 1, "--size", "5x5", "--spawn", "--json", tmp_path / "r.json")
+    assert result.returncode == 2 and "--spawn needs a display" in result.stderr
+    assert result.stderr.count("\n") == 1 and not (tmp_path / "r.json").exists()

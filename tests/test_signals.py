@@ -106,21 +106,24 @@ def _maze_folder(tmp_path, count=BATCH_MAZES) -> Path:
     return folder
 
 
-@pytest.mark.parametrize("to_group", [False, True])
-def test_an_interrupted_batch_ends_at_once_with_the_runs_it_finished(tmp_path, to_group):
+@pytest.mark.parametrize("signum, status, to_group", [
+    (signal.SIGINT, 130, False), (signal.SIGINT, 130, True), (signal.SIGTERM, 143, False),
+    (signal.SIGTERM, 143, True), (signal.SIGHUP, 129, False)])
+def test_an_interrupted_batch_ends_at_once_with_the_runs_it_finished(
+        tmp_path, signum, status, to_group):
     folder = _maze_folder(tmp_path)
     out = tmp_path / "batch.json"
     proc = _start(tmp_path, "batch", folder, "--jobs", 2, "--json", out,
                   start_new_session=to_group)
     time.sleep(3.0)  # the workers are some missions in
     stopped = time.time()
-    if to_group:  # Ctrl-C in a terminal reaches the parent and its workers
-        os.killpg(proc.pid, signal.SIGINT)
+    if to_group:  # Ctrl-C in a terminal, or a batch system, reaches parent and workers
+        os.killpg(proc.pid, signum)
     else:
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=60)
     assert time.time() - stopped < 10.0
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == status, stderr
     assert "Traceback" not in stderr
     assert "interrupted:" in stderr and f"of {BATCH_MAZES} mazes run" in stderr
     written = json.loads(out.read_text())

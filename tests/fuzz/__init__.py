@@ -1,0 +1,1 @@
+"""Seeded fuzzing of the command line: malformed mazes, configs and argument vectors."""
