@@ -8,7 +8,10 @@ import statistics
 import time
 from pathlib import Path
 
-BENCHMARKS = Path(__file__).resolve().parent.parent / "BENCHMARKS.md"
+ROOT = Path(__file__).resolve().parent.parent
+BENCHMARKS = ROOT / "BENCHMARKS.md"
+SHARED = ROOT.parent / "shared" / "mazes"
+OUT = ROOT / "out"
 HEADER = "# Benchmarks\n\nEach section is written by the script it names; rerun it to refresh.\n"
 
 
@@ -39,3 +42,25 @@ def median_time(fn, repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def generated(count: int) -> list[Path]:
+    """The first ``count`` generated 16x16 mazes (seeds 0, 1, ...), written to out/."""
+    from mousesim import maze as mazes
+    from mousesim import mazegen
+
+    folder = OUT / "generated16"
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    for seed in range(count):
+        path = folder / f"gen16-{seed:03d}.txt"
+        if not path.exists():
+            mazes.save(mazegen.generate(seed).replace(name=path.stem), path)
+        files.append(path)
+    return files
+
+
+def solvable(files):
+    from mousesim import maze as mazes
+
+    return [f for f in files if mazes.load(f).shortest_path_length() is not None]

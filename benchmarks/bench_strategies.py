@@ -18,31 +18,11 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, write_section  # noqa: E402
+from _common import OUT, SHARED, generated, machine, solvable, write_section  # noqa: E402
 
-from mousesim import batch, mazegen  # noqa: E402
+from mousesim import batch  # noqa: E402
 from mousesim import maze as mazes  # noqa: E402
 from mousesim.batch import pct  # noqa: E402
-
-ROOT = Path(__file__).resolve().parent.parent
-SHARED = ROOT.parent / "shared" / "mazes"
-OUT = ROOT / "out"
-
-
-def generated(count: int) -> list[Path]:
-    folder = OUT / "generated16"
-    folder.mkdir(parents=True, exist_ok=True)
-    files = []
-    for seed in range(count):
-        path = folder / f"gen16-{seed:03d}.txt"
-        if not path.exists():
-            mazes.save(mazegen.generate(seed).replace(name=path.stem), path)
-        files.append(path)
-    return files
-
-
-def solvable(files):
-    return [f for f in files if mazes.load(f).shortest_path_length() is not None]
 
 
 def run(label: str, files, strategy: str) -> dict:

@@ -72,6 +72,7 @@ PHYSICS_PERIOD_RANGE_S = (1e-4, 0.005)
 CONTROL_PERIOD_RANGE_S = (1e-4, 0.05)
 BATTERY_RANGE_V = (1.0, 30.0)
 TYRE_FRICTION_RANGE = (0.05, 5.0)
+MOTOR_FACTOR_RANGE = (0.5, 1.5)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -132,6 +133,9 @@ class SimConfig:
     """Standard deviation of each motor's drive factor (0 = identical motors): the spread
     of no-load speed and stall torque between two motors of one type, both in proportion,
     modelled as a factor on the voltage the motor sees."""
+    motor_factors: tuple[float, float] | None = None
+    """The left and right motors' drive factors, forced (e.g. [1.04, 0.96]) instead of
+    drawn from motor_mismatch: to test a known mismatch."""
     encoder_counts_per_rev: int = 12
     """Encoder counts per motor-shaft revolution (quadrature edges)."""
     tyre_friction: float = 1.5
@@ -151,6 +155,10 @@ class SimConfig:
             raise ValueError(
                 f"control_period_s ({self.control_period_s}) must be a whole multiple of"
                 f" physics_period_s ({self.physics_period_s})")
+        if self.motor_factors is not None and not all(
+                MOTOR_FACTOR_RANGE[0] <= f <= MOTOR_FACTOR_RANGE[1] for f in self.motor_factors):
+            raise ValueError(f"motor_factors must be within {MOTOR_FACTOR_RANGE[0]}.."
+                             f"{MOTOR_FACTOR_RANGE[1]}, not {list(self.motor_factors)}")
         if not 0 <= self.motor_mismatch < 0.5:
             raise ValueError(f"motor_mismatch must be within 0..0.5, not {self.motor_mismatch}")
         if self.scale not in ("", "classic", "halfsize"):
@@ -214,8 +222,9 @@ class Simulator:
         self.counts_per_wheel_rev = config.encoder_counts_per_rev * self.gear
         self._counts_per_rad = self.counts_per_wheel_rev / (2 * math.pi)
         # Seeded imperfections, drawn once per run.
-        self.motor_factors = tuple(
+        drawn = tuple(
             float(1.0 + config.motor_mismatch * self._rng.standard_normal()) for _ in range(2))
+        self.motor_factors = config.motor_factors or drawn  # drawn either way: same streams
         for side in ("left", "right"):
             model.geom(f"wheel_{side}_tyre").friction[0] = config.tyre_friction
         # the motor driver: battery voltage times duty, times each motor's factor

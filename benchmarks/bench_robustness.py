@@ -1,0 +1,130 @@
+"""The mission under imperfections, one at a time: what the real mouse would do.
+
+Run: python benchmarks/bench_robustness.py [--sample quick|stated|full] [--only NAME ...]
+(writes the "robustness" section of BENCHMARKS.md and out/robustness-*.json)
+
+Each setting is the default world with one imperfection changed, at the level
+a real maze and real parts show and at twice it; ``seed N`` draws another set of
+the default imperfections. The samples (fixed, sorted file lists):
+
+- ``quick``: every 12th classic file, every 3rd half-size file, 10 generated;
+- ``stated``: every 5th classic file, every half-size file, 20 generated;
+- ``full``: every solvable shared maze and 50 generated.
+
+It takes about (runs x median wall time) / cores: printed before each setting.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import OUT, SHARED, generated, machine, solvable, write_section  # noqa: E402
+
+from mousesim import batch  # noqa: E402
+from mousesim.batch import pct  # noqa: E402
+from mousesim.runner import MissionConfig  # noqa: E402
+
+
+def _sim(**changes):
+    return {"sim": changes}
+
+
+def _tof(**changes):
+    return {"tof": changes}
+
+
+SETTINGS: dict[str, tuple[dict, int]] = {
+    # name: (changes to [sim] / [sim.tof], seed)
+    "defaults": ({}, 0),
+    "dropout 2%": (_tof(dropout_probability=0.02), 0),
+    "dropout 4% (2x)": (_tof(dropout_probability=0.04), 0),
+    "noise x2": (_tof(noise_scale=2.0), 0),
+    "noise x4 (2x)": (_tof(noise_scale=4.0), 0),
+    "25-degree cone (5 rays)": (_tof(rays=5), 0),
+    "motors +4/-4%": (_sim(motor_factors=(1.04, 0.96)), 0),
+    "motors -4/+4%": (_sim(motor_factors=(0.96, 1.04)), 0),
+    "motors +6/-6%": (_sim(motor_factors=(1.06, 0.94)), 0),
+    "motors -6/+6%": (_sim(motor_factors=(0.94, 1.06)), 0),
+    "battery 7.0 V": (_sim(battery_voltage=7.0), 0),
+    "battery 8.4 V": (_sim(battery_voltage=8.4), 0),
+    "tyre friction 0.8": (_sim(tyre_friction=0.8), 0),
+    "seed 2": ({}, 2),
+    "seed 3": ({}, 3),
+}
+
+
+def config_for(changes: dict) -> MissionConfig:
+    base = MissionConfig()
+    sim_changes = dict(changes.get("sim", {}))
+    tof = dataclasses.replace(base.sim.tof, **changes.get("tof", {}))
+    return dataclasses.replace(base, sim=dataclasses.replace(base.sim, tof=tof, **sim_changes))
+
+
+def sample(name: str) -> list[Path]:
+    classic = solvable(sorted((SHARED / "classic").glob("*.txt")))
+    half = solvable(sorted((SHARED / "halfsize").glob("*.txt")))
+    if name == "quick":
+        return classic[::12] + half[::3] + generated(10)
+    if name == "stated":
+        return classic[::5] + half + generated(20)
+    return classic + half + generated(50)
+
+
+def failure_reasons(reports: list[dict]) -> str:
+    """The commonest failures, shortened to their kind."""
+    kinds = Counter()
+    for r in reports:
+        if not r["success"]:
+            reason = (r.get("failure") or "speedrun off the goal").split(" (")[0]
+            kinds[reason.split(" reached")[0]] += 1
+    return "; ".join(f"{k} ({n})" for k, n in kinds.most_common(3)) or "-"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--sample", choices=("quick", "stated", "full"), default="stated")
+    parser.add_argument("--only", nargs="+", metavar="NAME", help="settings to run")
+    parser.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    args = parser.parse_args()
+    OUT.mkdir(exist_ok=True)
+    files = sample(args.sample)
+    settings = {k: v for k, v in SETTINGS.items() if not args.only or k in args.only}
+    lines = [f"## Robustness (`python benchmarks/bench_robustness.py --sample {args.sample}`)",
+             "", f"Machine: {machine()}. {len(files)} mazes per setting (sample "
+             f"{args.sample}); times are simulated seconds.", "",
+             "| setting | runs | success | no touch | exact wall map | shortest speedrun "
+             "| median explore (s) | median speedrun (s) | failures | wall time (min) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, (changes, seed) in settings.items():
+        start = time.perf_counter()
+        done = [0]
+
+        def progress(report, name=name, done=done):
+            done[0] += 1
+            print(f"\r{name}: {done[0]}/{len(files)}", end="", file=sys.stderr)
+
+        reports = batch.run_batch(files, config_for(changes), seed=seed, jobs=args.jobs,
+                                  progress=progress)
+        print(file=sys.stderr)
+        slug = name.split(" (")[0].replace(" ", "-").replace("/", "")
+        (OUT / f"robustness-{slug}.json").write_text(json.dumps(reports, indent=1))
+        s = batch.summary(reports)
+        row = (f"| {name} | {s['runs']} | {pct(s['success_rate'])} | {pct(s['no_touch_rate'])} "
+               f"| {pct(s['wall_map_exact_rate'])} | {pct(s['speedrun_shortest_rate'])} "
+               f"| {s['median_explore_time_s']} | {s['median_speedrun_time_s']} "
+               f"| {failure_reasons(reports)} | {(time.perf_counter() - start) / 60:.1f} |")
+        lines.append(row)
+        print(row, file=sys.stderr)
+    write_section(f"robustness-{args.sample}", "\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
