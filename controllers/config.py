@@ -40,6 +40,21 @@ POST_CLEARANCE_CELLS = 0.15
 """A side ranging counts for the lateral offset only this far (in cells) from a cell
 boundary: nearer, the 25-degree beams catch the edge of a post."""
 
+TOF_HOLD_S = 0.035
+"""A ToF part holds its last ranging for up to its timing budget (VL53L0X 33 ms,
+VL6180X 25 ms): a side reading counts for a cell only this long after the sensor
+entered it, when it is surely of that cell."""
+CHECK_MIN_PERIODS = 25
+"""Control periods of a whole pass needed before it may correct a side wall."""
+SIDE_WALL_SHARE = 0.25
+"""A side wall is believed when at least this share of the control periods since the
+side sensor entered the cell (clear of its posts) read one. A lost ranging reads out
+of range, as an opening does, for a whole ranging period: a lower share than half
+keeps one or two lost rangings among three or four from opening a wall."""
+FRONT_WALL_SHARE = 0.34
+"""A front wall is believed when at least this share of the control periods since the
+last sense point placed one at the far side of the cell entered."""
+
 # -- odometry ----------------------------------------------------------------------
 LATERAL_LIMIT_CELLS = 0.2
 """No real lateral offset is larger than this (in cells): a ranging beyond it is of a

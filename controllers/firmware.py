@@ -24,7 +24,14 @@ only where the readings arrive. docs/firmware.md shows the layers.
 
 from __future__ import annotations
 
-from .config import FIRST_PERIOD_S, MM_PER_M, FirmwareConfig, Geometry
+from .config import (
+    CHECK_MIN_PERIODS,
+    FIRST_PERIOD_S,
+    MM_PER_M,
+    SIDE_WALL_SHARE,
+    FirmwareConfig,
+    Geometry,
+)
 from .hal import (
     CELEBRATE,
     DONE,
@@ -69,6 +76,11 @@ class MouseFirmware:
         self.walls = WallMap(g.maze_width, g.maze_height)
         self.odometry = Odometry(g)
         self.sensing = WallSensing(config)
+        self._sampled_straight: Straight | None = None
+        self._passing: tuple[tuple[int, int], int] | None = None
+        """The cell being passed and the heading: its side walls are checked."""
+        self.walls_corrected = 0
+        """Side walls a whole pass found otherwise than believed."""
         self.steering = Steering(config, self.odometry, self.sensing)
         self.motion = Motion(config, self.odometry, self.sensing, self.steering)
         self.planner = Planner(config, self.walls, self.odometry, self.motion.stats,
@@ -160,8 +172,16 @@ class MouseFirmware:
             straight.front_ranging = (front, travelled)
         if self.state == DRIVE and (straight.stop_m is not None or straight.turn_m is not None):
             self._front_correction(straight)
+        if self.phase != RACE:
+            if straight is not self._sampled_straight:  # votes are along one straight
+                self._sampled_straight = straight
+                self.sensing.restart_votes()
+                self._passing = None
+            self.sensing.sample(readings, travelled, straight.next_sense_m, odo.t)
+            self._check_passed_walls()
         if travelled < straight.next_sense_m:
             return
+        sense_m = straight.next_sense_m
         straight.next_sense_m += self.config.geometry.cell_m
         ahead = step(odo.cell, odo.heading)
         if not self.walls.contains(ahead):
@@ -173,10 +193,28 @@ class MouseFirmware:
         if self.phase == RACE:  # no wall logging: the path is planned
             return
         if odo.cell not in self.walls.visited:
-            self._log_walls(readings, at_centre=False)
+            self._log_walls(readings, at_centre=False, sense_m=sense_m)
+        self.sensing.restart_votes(passing=True)
+        self._passing = (odo.cell, odo.heading)
         if odo.cell in self.planner.goal_set:
             self.goal_reached = True
         self._decide_on_entry(travelled)
+
+    def _check_passed_walls(self) -> None:
+        """A cell passed from end to end: its side walls as the whole pass saw them
+        correct what was believed (a misread on the way in, or on an earlier visit)."""
+        passed = self.sensing.passed
+        if passed is None or not passed.done or self._passing is None:
+            return
+        cell, heading = self._passing
+        self.sensing.passed, self._passing = None, None
+        for side, votes in passed.votes.items():
+            seen = votes.decide(SIDE_WALL_SHARE)
+            direction = (heading + side) % 4
+            if (votes.periods >= CHECK_MIN_PERIODS and seen is not None
+                    and self.walls.wall(cell, direction) is not seen):
+                self.walls.set_wall(cell, direction, seen)
+                self.walls_corrected += 1
 
     def _front_correction(self, straight: Straight) -> None:
         """Stopping, or turning, before a known front wall: trust the front ToF while it
@@ -192,11 +230,16 @@ class MouseFirmware:
         self.motion.place_end(
             travelled_then + (front - self.sensing.front_at_centre_mm) / MM_PER_M)
 
-    def _log_walls(self, readings: Readings, at_centre: bool) -> None:
+    def _log_walls(self, readings: Readings, at_centre: bool,
+                   sense_m: float | None = None) -> None:
         """logCurrentWalls: the current cell's front, left and right walls from the ToF."""
         cell, heading = self.odometry.cell, self.odometry.heading
-        for turn, present in self.sensing.cell_walls(readings, at_centre):
-            self.walls.set_wall(cell, (heading + turn) % 4, present)
+        for turn, present, periods in self.sensing.cell_walls(readings, at_centre, sense_m):
+            direction = (heading + turn) % 4
+            known = self.walls.wall(cell, direction)
+            # a wall already seen from the other side gives way only to a longer look
+            if known is None or known is present or periods >= CHECK_MIN_PERIODS:
+                self.walls.set_wall(cell, direction, present)
         if not at_centre:  # it came in from behind
             self.walls.set_wall(cell, (heading + 2) % 4, False)
         self.walls.visit(cell)

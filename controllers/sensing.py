@@ -6,16 +6,27 @@ mouse sits off the centre line between the side walls, whether a front ranging
 is fresh (the parts update every 20 to 33 ms and hold their value in between)
 and close enough to place a stop, and whether the side beams are clear of the
 posts. Every threshold follows from the maze's and the mouse's geometry.
+
+A cell's walls are decided from every control period's readings on the way in,
+not from one: :meth:`WallSensing.sample` counts, period by period, whether the
+side sensors (inside the cell, clear of its posts) and the front sensor (its
+reading carried forward to the sense point) see a wall. A lost ranging reads
+out of range for one ranging period, as an opening would; the share of the
+time each wall was seen (:data:`SIDE_WALL_SHARE`, :data:`FRONT_WALL_SHARE`)
+outvotes it.
 """
 
 from __future__ import annotations
 
 from .config import (
+    FRONT_WALL_SHARE,
     FRONT_WINDOW_CELLS,
     FRONT_WINDOW_MARGIN_MM,
     MM_PER_M,
     NO_READING_MM,
     POST_CLEARANCE_CELLS,
+    SIDE_WALL_SHARE,
+    TOF_HOLD_S,
     FirmwareConfig,
 )
 from .hal import Readings
@@ -26,8 +37,38 @@ BOTH, LEFT_WALL, RIGHT_WALL, NO_WALL = "both", "left", "right", ""
 """Which side walls the centering sees."""
 
 
+class Votes:
+    """How many control periods saw a wall, of how many counted."""
+
+    __slots__ = ("seen", "periods")
+
+    def __init__(self) -> None:
+        self.seen = self.periods = 0
+
+    def add(self, wall: bool) -> None:
+        self.seen += wall
+        self.periods += 1
+
+    def decide(self, share: float) -> bool | None:
+        """A wall if it was seen at least ``share`` of the time; None with no periods."""
+        return self.seen >= share * self.periods if self.periods else None
+
+
+class PassedCell:
+    """The side votes of a cell entered, going on until the sensors near its far posts:
+    a whole pass to check the walls decided on the way in (or known from before)."""
+
+    __slots__ = ("votes", "zone_t", "done")
+
+    def __init__(self, votes: dict, zone_t: float):
+        self.votes = votes
+        self.zone_t = zone_t
+        self.done = False
+
+
 class WallSensing:
-    """Wall decisions from the ToF readings of one control period."""
+    """Wall decisions from the ToF readings, voted over the periods on the way into a
+    cell."""
 
     def __init__(self, config: FirmwareConfig):
         g = config.geometry
@@ -57,27 +98,90 @@ class WallSensing:
         self.front_fresh = False
         """The front reading changed this period: a ranging taken now."""
         self._last_front: int | None = None
+        self.side_votes = {LEFT: Votes(), RIGHT: Votes()}
+        """Of the side walls of the cell ahead, since the side sensors entered it."""
+        self._zone_t: float | None = None
+        """When the side sensors entered the cell ahead (clear of its posts)."""
+        self.front_seen: list[float] = []
+        """Where along the straight each period's front reading put the wall ahead (m),
+        since the last sense point."""
+        self.passed: PassedCell | None = None
+        """The side votes of the cell entered last, as it is passed."""
 
     def update(self, readings: Readings) -> None:
         front = readings.tof_mm.get("front")
         self.front_fresh = front != self._last_front
         self._last_front = front
 
-    def cell_walls(self, readings: Readings, at_centre: bool) -> list[tuple[int, bool]]:
+    def sample(self, readings: Readings, travelled: float, next_sense_m: float,
+               t: float) -> None:
+        """Count this period's readings (time ``t``) towards the walls of the cell whose
+        sense point is ``next_sense_m`` along the straight (driving, ``travelled`` along
+        it), and towards the side walls of the cell passed last."""
+        tof = readings.tof_mm
+        clear = POST_CLEARANCE_CELLS * self.cell_m
+        along = travelled + self.side_sensor_x_m - (next_sense_m - self.sense_offset_m)
+        if along > clear:  # the side sensors are inside the cell ahead, off its posts
+            if self._zone_t is None:
+                self._zone_t = t
+            if t - self._zone_t >= TOF_HOLD_S:  # a ranging taken in there
+                self._vote_sides(tof, self.side_votes)
+        passed = self.passed
+        if passed is not None and not passed.done:
+            if along + self.cell_m < self.cell_m - clear:
+                if t - passed.zone_t >= TOF_HOLD_S:
+                    self._vote_sides(tof, passed.votes)
+            else:  # the sensors near its far posts: the pass is complete
+                passed.done = True
+        front = tof.get("front")
+        if front is not None:  # where the wall is along the straight (out of range: far)
+            self.front_seen.append(travelled + front / MM_PER_M)
+
+    def _vote_sides(self, tof: dict, votes: dict) -> None:
+        for side, name in ((LEFT, "left"), (RIGHT, "right")):
+            if name in tof:
+                votes[side].add(tof[name] < self.side_wall_mm)
+
+    def cell_walls(self, readings: Readings, at_centre: bool,
+                   sense_m: float | None = None) -> list[tuple[int, bool, int]]:
         """The walls the sensors see around this cell, as (quarter turns clockwise from
-        the heading, present), for the sensors there are. ``at_centre``: read standing
-        at the centre; else at the sense point, just inside the cell."""
+        the heading, present, control periods of evidence), for the sensors there are.
+        ``at_centre``: read standing at the centre, from this period's readings (one
+        period of evidence); else at the sense point, just inside the cell, ``sense_m``
+        along the straight, by the votes since the last one (this period's readings
+        where there are none)."""
         tof = readings.tof_mm
         front_limit = (self.front_at_centre_mm + self.cell_m * (MM_PER_M / 2) if at_centre
                        else self.front_wall_mm)
         walls = []
         if "front" in tof:
-            walls.append((FRONT, tof["front"] < front_limit))
-        if "left" in tof:
-            walls.append((LEFT, tof["left"] < self.side_wall_mm))
-        if "right" in tof:
-            walls.append((RIGHT, tof["right"] < self.side_wall_mm))
+            votes = Votes()
+            if not at_centre:
+                limit_m = sense_m + front_limit / MM_PER_M
+                for where in self.front_seen:
+                    votes.add(where < limit_m)
+            walls.append(self._decided(votes, FRONT_WALL_SHARE, FRONT,
+                                       tof["front"] < front_limit))
+        for side, name in ((LEFT, "left"), (RIGHT, "right")):
+            if name in tof:
+                votes = Votes() if at_centre else self.side_votes[side]
+                walls.append(self._decided(votes, SIDE_WALL_SHARE, side,
+                                           tof[name] < self.side_wall_mm))
         return walls
+
+    @staticmethod
+    def _decided(votes: Votes, share: float, turn: int, now: bool) -> tuple[int, bool, int]:
+        seen = votes.decide(share)
+        return (turn, now, 1) if seen is None else (turn, seen, votes.periods)
+
+    def restart_votes(self, passing: bool = False) -> None:
+        """Start the votes of the next cell: at a sense point (``passing``: the side
+        votes of the cell entered go on as it is passed), or on a new straight."""
+        self.passed = (PassedCell(self.side_votes, self._zone_t)
+                       if passing and self._zone_t is not None else None)
+        self.side_votes = {LEFT: Votes(), RIGHT: Votes()}
+        self._zone_t: float | None = None
+        self.front_seen = []
 
     def trusted_front(self, readings: Readings) -> int | None:
         """A fresh front ranging in the window trusted to place a stop, or None."""

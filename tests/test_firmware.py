@@ -4,6 +4,7 @@ test_sensing, test_steering, test_motion, test_planner)."""
 
 import dataclasses
 import math
+import random
 from pathlib import Path
 
 import pytest
@@ -31,9 +32,29 @@ def firmware_for(maze, **changes) -> MouseFirmware:
     return MouseFirmware(FirmwareConfig(geometry=geometry(maze), **changes))
 
 
-def fly(maze, firmware, seconds=400.0, press_after_s=0.5):
+class LossyMouse(KinematicMouse):
+    """The kinematic mouse whose every ranging is lost (reads out of range) with
+    probability ``loss``, each sensor on its own, from a seeded stream."""
+
+    def __init__(self, maze, loss: float, seed: int = 0):
+        super().__init__(maze)
+        self.loss, self.rng, self.lost = loss, random.Random(seed), 0
+
+    def readings(self):
+        fresh = self.t >= self._next_tof
+        readings = super().readings()
+        if fresh:
+            for name, code in (("front", 8190), ("left", 255), ("right", 255)):
+                if self.rng.random() < self.loss:
+                    self._tof[name] = code
+                    self.lost += 1
+            readings = readings._replace(tof_mm=dict(self._tof))
+        return readings
+
+
+def fly(maze, firmware, seconds=400.0, press_after_s=0.5, mouse=None):
     """Run the firmware on the kinematic mouse; the operator presses SW41 when it waits."""
-    mouse = KinematicMouse(maze)
+    mouse = mouse or KinematicMouse(maze)
     readings = mouse.readings()
     states, cells, waited = [], [], None
     for _ in range(round(seconds / mouse.dt)):
@@ -304,3 +325,47 @@ def test_each_telemetry_field_is_the_state_it_names():
     # unchanged parts are the same objects from one snapshot to the next
     again = firmware.telemetry()
     assert again.walls is t.walls and again.visited is t.visited and again.flood is t.flood
+
+
+def believed_walls_are_true(telemetry, maze) -> bool:
+    horizontal, vertical = telemetry.walls
+    return all(horizontal[y][x] == maze.horizontal[y][x]
+               and horizontal[y + 1][x] == maze.horizontal[y + 1][x]
+               and vertical[x][y] == maze.vertical[x][y]
+               and vertical[x + 1][y] == maze.vertical[x + 1][y] for x, y in telemetry.visited)
+
+
+def test_lost_rangings_neither_open_walls_nor_fail_the_mission():
+    """Every ranging lost with probability 5%: the walls are voted over many periods,
+    and a misread corrected when the cell is passed, so the map ends up true."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = LossyMouse(maze, loss=0.05, seed=1)
+    _, _, cells = fly(maze, firmware, mouse=mouse)
+    t = firmware.telemetry()
+    assert mouse.lost > 100  # the faults were there
+    assert t.phase == DONE, t.message
+    assert believed_walls_are_true(t, maze)
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
+def test_a_wall_misread_on_the_way_in_is_corrected_when_the_cell_is_passed():
+    maze = mazegen.generate(0, 6, 6)
+    # the mouse drives north through cell (1, 3), between walls west and east
+    cell, west = (1, 3), 3
+    assert maze.vertical[1][3] and maze.vertical[2][3]
+    firmware = firmware_for(maze)
+    original = firmware._log_walls
+
+    def misreading(readings, at_centre, sense_m=None):
+        original(readings, at_centre, sense_m)
+        if firmware.odometry.cell == cell:
+            firmware.walls.set_wall(cell, west, False)  # an opening, on the way in
+
+    firmware._log_walls = misreading
+    fly(maze, firmware, seconds=2.6)
+    t = firmware.telemetry()
+    assert cell in t.visited and t.heading == "N"
+    # passed from end to end: the whole pass saw the wall again
+    assert firmware.walls.wall(cell, west) is True
+    assert firmware.walls_corrected == 1

@@ -25,15 +25,85 @@ def test_thresholds_come_from_the_geometry():
     assert s.front_wall_mm == pytest.approx(180 - 6 - 0.14 * 180 - 60 + 90)
 
 
+def walls(s, readings, at_centre, sense_m=None):
+    return {turn: present for turn, present, _ in s.cell_walls(readings, at_centre, sense_m)}
+
+
 def test_walls_of_a_cell_at_its_centre_and_at_the_sense_point():
     s = WallSensing(FirmwareConfig())
-    at_centre = dict(s.cell_walls(reading(front=24, left=56, right=236), at_centre=True))
+    at_centre = walls(s, reading(front=24, left=56, right=236), at_centre=True)
     assert at_centre == {FRONT: True, LEFT: True, RIGHT: False}
     far_front = 24 + 180  # the wall of the next cell
-    assert dict(s.cell_walls(reading(front=far_front), at_centre=True)) == {FRONT: False}
-    at_sense = dict(s.cell_walls(reading(front=89, left=60), at_centre=False))
+    assert walls(s, reading(front=far_front), at_centre=True) == {FRONT: False}
+    # with no votes (nothing sampled) the sense point's own readings decide
+    at_sense = walls(s, reading(front=89, left=60), at_centre=False, sense_m=0.0)
     assert at_sense == {FRONT: True, LEFT: True}
-    assert dict(s.cell_walls(reading(front=89 + 180), at_centre=False)) == {FRONT: False}
+    assert walls(s, reading(front=89 + 180), at_centre=False, sense_m=0.0) == {FRONT: False}
+
+
+PERIOD_S = 0.002
+SPEED_MPS = 0.4
+SENSE_M = 0.5 * 0.180 + 0.14 * 0.180  # the first sense point of a straight from a centre
+
+
+def drive_in(s, side_mm, front_mm, until_m=SENSE_M):
+    """Sample each control period from a cell centre to the next sense point at the
+    search speed; ``side_mm(t)`` and ``front_mm(t)`` give the readings at time t."""
+    t, travelled = 0.0, 0.0
+    while travelled < until_m:
+        s.sample(Readings(t_ms=round(t * 1000), encoders=(0, 0),
+                          tof_mm={"front": front_mm(t, travelled), "left": side_mm(t),
+                                  "right": side_mm(t)}), travelled, SENSE_M, t)
+        t += PERIOD_S
+        travelled += SPEED_MPS * PERIOD_S
+    return t
+
+
+def ranging(period_s, lost):
+    """A held reading per ranging period: 56 mm (a wall), or 255 (out of range) for the
+    rangings whose index is in ``lost``."""
+    return lambda t: 255 if int(t / period_s) in lost else 56
+
+
+def test_a_lost_side_ranging_does_not_open_the_wall():
+    # the side sensors (34 mm ahead of the axle) pass the boundary 90 mm on, are clear of
+    # the posts 27 mm later, and their rangings count 35 ms after that, to the sense point
+    counted_from_s = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.035
+    counted = range(int(counted_from_s / 0.025), int(SENSE_M / SPEED_MPS / 0.025) + 1)
+    assert len(counted) >= 2
+    for lost in counted:
+        s = WallSensing(FirmwareConfig())
+        drive_in(s, ranging(0.025, {lost}), lambda t, x: 1000)
+        got = walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)
+        assert got[LEFT] is True and got[RIGHT] is True, lost  # the sense point's own: lost
+    # every ranging lost: the opening it looks like
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, ranging(0.025, set(counted)), lambda t, x: 1000)
+    assert walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)[LEFT] is False
+
+
+def test_an_opening_is_open_though_the_wall_before_it_is_still_held():
+    s = WallSensing(FirmwareConfig())
+    # a wall beside the cell behind, none beside the cell ahead: the part holds its last
+    # ranging of the wall for up to 25 ms after the sensor passed the boundary
+    entered_at_s = (0.09 - 0.034) / SPEED_MPS
+    drive_in(s, lambda t: 56 if t < entered_at_s + 0.025 else 255, lambda t, x: 1000)
+    got = walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)
+    assert got[LEFT] is False and got[RIGHT] is False
+
+
+def test_a_front_wall_is_voted_from_where_the_readings_put_it():
+    s = WallSensing(FirmwareConfig())
+    wall_m = SENSE_M + 0.089 / 1  # the far wall of the cell ahead, as seen at the sense point
+    # each reading is the distance to the wall from where the mouse is, but one ranging
+    # in three is lost (out of range)
+    drive_in(s, lambda t: 255,
+             lambda t, x: 8190 if int(t / 0.033) % 3 == 0 else round((wall_m - x) * 1000))
+    got = walls(s, reading(front=8190, left=255, right=255), False, SENSE_M)
+    assert got[FRONT] is True
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 255, lambda t, x: round((wall_m + 0.180 - x) * 1000))
+    assert walls(s, reading(front=80, left=255, right=255), False, SENSE_M)[FRONT] is False
 
 
 def test_the_side_offset_is_positive_left_of_the_line():
