@@ -94,6 +94,20 @@ class ToFConfig:
     rays: int = 1
     """Rays per sensor: 1 along the axis, or 5 (axis and four at the edge of the cone);
     the reading is the nearest hit, as the part reports the strongest near return."""
+    status_fail_at_max: float = 0.0
+    """Chance of a range-status failure (the part reports out of range: too little
+    signal) for a target at the part's maximum range; it grows with the square of the
+    distance, so at half the range it is a quarter of this."""
+    status_fail_grazing: float = 0.0
+    """Added chance of a range-status failure for a target seen edge-on; it grows with
+    one minus the cosine of the angle of incidence (0 head-on)."""
+    crosstalk_probability: float = 0.0
+    """Chance that a ranging reads short: a spurious near return (cover-glass
+    crosstalk), anywhere between the part's minimum range and the true distance."""
+    latency: bool = False
+    """Each reading is of the distance at the middle of its ranging window, reported at
+    the window's end (the part averages over its timing budget); off: of the distance at
+    the end."""
 
     def __post_init__(self) -> None:
         for name in self.sensors:
@@ -111,7 +125,10 @@ class ToFConfig:
                                  f"valid: {', '.join(TOF_PARTS)}")
         check_ranges(self, {"noise_scale": (0.0, MAX_NOISE_SCALE),
                             "bias_mm": (-MAX_BIAS_MM, MAX_BIAS_MM),
-                            "dropout_probability": (0.0, 1.0)})
+                            "dropout_probability": (0.0, 1.0),
+                            "status_fail_at_max": (0.0, 1.0),
+                            "status_fail_grazing": (0.0, 1.0),
+                            "crosstalk_probability": (0.0, 1.0)})
         if self.rays not in (1, 5):
             raise ValueError(f"rays must be 1 or 5, not {self.rays}")
 
@@ -247,6 +264,8 @@ class Simulator:
         """The time of the next ranging of any part."""
         self._tof_mm = {n: p.out_of_range_mm for n, p in zip(self.tof_names, self._tof_parts)}
         self._tof_true_m = {n: math.nan for n in self.tof_names}
+        self._tof_window = [math.inf] * len(self.tof_names)
+        """Each part's distance at the start of its ranging window (with latency)."""
         self._cone = self._cone_directions(config.tof.rays)
 
         self.touches = 0
@@ -341,23 +360,28 @@ class Simulator:
         s, c = math.sin(half), math.cos(half)
         return np.array([[0, 0, 1], [s, 0, c], [-s, 0, c], [0, s, c], [0, -s, c]], dtype=float)
 
-    def _true_range(self, index: int) -> float:
-        """Distance (m) from the sensor to the nearest wall along its rays, or inf.
+    def _true_range(self, index: int) -> tuple[float, float]:
+        """Distance (m) from the sensor to the nearest wall along its rays (inf for
+        none), and the cosine of the angle at which that ray meets the wall.
 
         The rays of MuJoCo's rangefinder (the site's +z axis), cast only at a
         ranging; they see the maze's walls and posts (geom group 0), never the floor
-        nor the mouse itself."""
+        nor the mouse itself. The walls and posts stand square to the maze's axes, so
+        a ray meets a face at the angle between it and the nearest axis."""
         site = self._tof_sites[index]
         origin = self.data.site_xpos[site]
         frame = self.data.site_xmat[site].reshape(3, 3)
         geom = np.zeros(1, dtype=np.int32)
-        best = math.inf
+        best, incidence = math.inf, 1.0
         for direction in self._cone:
-            dist = mujoco.mj_ray(self.model, self.data, origin, frame @ direction,
+            world = frame @ direction
+            dist = mujoco.mj_ray(self.model, self.data, origin, world,
                                  self._ray_groups, 1, self._mouse_body, geom)
-            if dist >= 0:
-                best = min(best, dist)
-        return best
+            if dist >= 0 and dist < best:
+                best = dist
+                incidence = max(abs(world[0]), abs(world[1])) / max(
+                    math.hypot(world[0], world[1]), 1e-12)
+        return best, incidence
 
     def _update_tof(self, force: bool = False) -> None:
         now = self.data.time
@@ -368,17 +392,31 @@ class Simulator:
             if not force and now < self._tof_next[i]:
                 continue  # the part holds its last reading between rangings
             self._tof_next[i] = max(self._tof_next[i] + part.update_period_s, now)
-            true = self._true_range(i)
+            true, incidence = self._true_range(i)
             self._tof_true_m[name] = true
-            self._tof_mm[name] = self._tof_model(true, part, tof)
+            if tof.latency:
+                # the part averages over its window: for a steady motion, the distance at
+                # the middle of it is the mean of the distances at its two ends
+                start, self._tof_window[i] = self._tof_window[i], true
+                if math.isfinite(start) and math.isfinite(true):
+                    true = (start + true) / 2
+            self._tof_mm[name] = self._tof_model(true, part, tof, incidence)
         self._tof_due = min(self._tof_next)
 
-    def _tof_model(self, true_m: float, part: ToFPart, tof: ToFConfig) -> int:
-        """What the part reports (mm) for a true distance (m)."""
+    def _tof_model(self, true_m: float, part: ToFPart, tof: ToFConfig,
+                   incidence: float = 1.0) -> int:
+        """What the part reports (mm) for a true distance (m) met at the angle whose
+        cosine is ``incidence``."""
         rng = self._rng
         if true_m > part.max_range_m:
             return part.out_of_range_mm
         dropout = tof.dropout_probability
+        if tof.status_fail_at_max or tof.status_fail_grazing:
+            dropout = 1 - ((1 - dropout)
+                           * (1 - tof.status_fail_at_max * (true_m / part.max_range_m) ** 2)
+                           * (1 - tof.status_fail_grazing * (1 - incidence)))
+        if tof.crosstalk_probability and rng.random() < tof.crosstalk_probability:
+            true_m = rng.uniform(part.min_range_m, max(true_m, part.min_range_m))
         sigma = max(part.sigma_floor_m, part.sigma_fraction * true_m)
         if true_m < part.min_range_m:
             # Too close: the return saturates; readings scatter and often drop out.

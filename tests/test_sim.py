@@ -226,3 +226,57 @@ def test_the_cone_does_not_read_the_floor():
     # while the rays saw the floor); the nearest hits are posts, beyond the VL6180X's 200 mm
     assert min(five.true_tof_m()["left"], five.true_tof_m()["right"]) > 0.2
     assert five.readings().tof_mm["left"] == five.readings().tof_mm["right"] == 255
+
+
+def _share_lost(tof, true_m, incidence=1.0, draws=20000):
+    sim = Simulator(open_maze(4, 4), SimConfig(tof=tof))
+    part = tof.part("left")  # the VL6180X: 200 mm
+    lost = sum(sim._tof_model(true_m, part, tof, incidence) == part.out_of_range_mm
+               for _ in range(draws))
+    return lost / draws
+
+
+@pytest.mark.parametrize("true_m, incidence, expected", [
+    (0.05, 1.0, 0.4 * 0.25 ** 2),  # a quarter of the range: a sixteenth of the figure
+    (0.10, 1.0, 0.4 * 0.5 ** 2),
+    (0.18, 1.0, 0.4 * 0.9 ** 2),
+    (0.10, 0.5, 1 - (1 - 0.1) * (1 - 0.2 * 0.5)),  # 60 degrees off the normal
+])
+def test_range_status_failures_grow_with_distance_and_incidence(true_m, incidence, expected):
+    tof = ToFConfig(status_fail_at_max=0.4, status_fail_grazing=0.2)
+    share = _share_lost(tof, true_m, incidence)
+    sigma = math.sqrt(expected * (1 - expected) / 20000)
+    assert share == pytest.approx(expected, abs=4 * sigma + 1e-4)
+    assert _share_lost(ToFConfig(), true_m, incidence, draws=2000) == 0.0
+
+
+def test_crosstalk_reads_short_as_often_as_stated():
+    tof = ToFConfig(crosstalk_probability=0.05, noise_scale=0.0)
+    sim = Simulator(open_maze(4, 4), SimConfig(tof=tof))
+    part = tof.part("front")
+    readings = [sim._tof_model(0.5, part, tof) for _ in range(20000)]
+    short = sum(r < 490 for r in readings) / len(readings)
+    # a spurious return anywhere between 30 mm and 500 mm: 98% of them below 490 mm
+    expected = 0.05 * (490 - 30) / (500 - 30)
+    assert short == pytest.approx(expected, abs=4 * math.sqrt(expected / 20000))
+    assert sorted(set(readings))[-1] == 500 and min(readings) >= 30
+
+
+def test_latency_reports_the_distance_at_the_middle_of_the_window():
+    """Driving at a wall at a steady speed, each front reading is of where the mouse was
+    half a ranging period before it, so it reads long by speed x period / 2."""
+    gaps = {}
+    for latency in (False, True):
+        sim = Simulator(open_maze(1, 10), SimConfig(motor_mismatch=0.0, tof=ToFConfig(
+            noise_scale=0.0, latency=latency)))
+        run_pwm(sim, 60, 60, 1.5)  # up to a steady speed
+        speed, last, gap = sim.truth().speed, None, []
+        for _ in range(300):
+            reading = run_pwm(sim, 60, 60, 0.002).tof_mm["front"]
+            if reading != last:
+                gap.append(reading / 1000 - sim.true_tof_m()["front"])
+                last = reading
+        gaps[latency] = sum(gap[1:]) / len(gap[1:])
+    expected = speed * VL53L0X.update_period_s / 2
+    assert abs(gaps[False]) < 0.001
+    assert gaps[True] == pytest.approx(expected, abs=0.0015)
