@@ -3,9 +3,10 @@
 Run: python benchmarks/bench_robustness.py [--sample quick|stated|full] [--only NAME ...]
 (writes the "robustness" section of BENCHMARKS.md and out/robustness-*.json)
 
-Each setting is the default world with one imperfection changed, at the level
-a real maze and real parts show and at twice it; ``seed N`` draws another set of
-the default imperfections. The samples (fixed, sorted file lists):
+Each setting is the default (ideal) world with one imperfection changed, at the
+level a real maze and real parts show and at twice it; ``seed N`` draws another
+set of the default imperfections; ``contest world, seed N`` is the ``contest``
+world (mousesim/worlds.py) over ten seeds. The samples (fixed, sorted file lists):
 
 - ``quick``: every 12th classic file, every 3rd half-size file, 10 generated;
 - ``stated``: every 5th classic file, every half-size file, 20 generated;
@@ -29,7 +30,8 @@ from _common import OUT, SHARED, generated, machine, solvable, write_section  # 
 
 from mousesim import batch  # noqa: E402
 from mousesim.batch import pct  # noqa: E402
-from mousesim.runner import MissionConfig  # noqa: E402
+from mousesim.runner import MissionConfig, load_config  # noqa: E402
+from mousesim.worlds import DEFAULT_WORLD  # noqa: E402
 
 
 def _sim(**changes):
@@ -57,11 +59,12 @@ SETTINGS: dict[str, tuple[dict, int]] = {
     "tyre friction 0.8": (_sim(tyre_friction=0.8), 0),
     "seed 2": ({}, 2),
     "seed 3": ({}, 3),
+    **{f"contest world, seed {seed}": ({"world": "contest"}, seed) for seed in range(10)},
 }
 
 
 def config_for(changes: dict) -> MissionConfig:
-    base = MissionConfig()
+    base = load_config(None, changes.get("world", DEFAULT_WORLD))
     sim_changes = dict(changes.get("sim", {}))
     tof = dataclasses.replace(base.sim.tof, **changes.get("tof", {}))
     return dataclasses.replace(base, sim=dataclasses.replace(base.sim, tof=tof, **sim_changes))

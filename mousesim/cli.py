@@ -138,11 +138,13 @@ def cmd_maze_generate(args) -> int:
     return 0
 
 
-def _load_sim_config(path):
-    from .config import load_tables
+def _load_sim_config(path, world: str):
+    from .config import from_tables, load_tables
     from .sim import SimConfig
+    from .worlds import world_tables
 
-    return load_tables(path, {"sim": SimConfig})["sim"] if path else SimConfig()
+    base, tables = world_tables(world), {"sim": SimConfig}
+    return (load_tables(path, tables, base=base) if path else from_tables(base, tables))["sim"]
 
 
 def cmd_world_export(args) -> int:
@@ -161,7 +163,7 @@ def cmd_drive(args) -> int:
     from .drive import drive
 
     maze = mazes.load(args.maze)
-    config = _load_sim_config(args.config)
+    config = _load_sim_config(args.config, args.world)
     pwm = tuple(args.pwm)
     for value in pwm:
         if not -255 <= value <= 255:
@@ -214,7 +216,7 @@ def cmd_run(args) -> int:
     from .runner import Mission, load_config
 
     maze = _mission_maze(args)
-    config = _with_time_limit(load_config(args.config), args.time_limit)
+    config = _with_time_limit(load_config(args.config, args.world), args.time_limit)
     output.check({"--json": args.json, "--rrd": args.rrd}, (args.maze, args.config))
     if args.spawn:
         _check_display()
@@ -284,7 +286,7 @@ def cmd_mms(args) -> int:
     if args.cwd is not None and not Path(args.cwd).is_dir():
         raise UsageError(f"--cwd {args.cwd}: no such folder")
     maze = mazes.load(args.maze)
-    config = _with_time_limit(load_config(args.config), args.time_limit)
+    config = _with_time_limit(load_config(args.config, args.world), args.time_limit)
     output.check({"--json": args.json, "--rrd": args.rrd}, (args.maze, args.config))
     observer = None
     if args.rrd:
@@ -319,7 +321,7 @@ def cmd_batch(args) -> int:
         raise UsageError("no maze files (.txt, .num, .maz) in the paths given")
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be 1 or more, not {args.jobs}")
-    config = _with_time_limit(load_config(args.config), args.time_limit)
+    config = _with_time_limit(load_config(args.config, args.world), args.time_limit)
     output.check({"--json": args.json, "--csv": args.csv}, (args.config, *files))
     from controllers.config import FirmwareConfig
 
@@ -368,7 +370,7 @@ def cmd_tune(args) -> int:
         raise UsageError("no maze files (.txt, .num, .maz) in --mazes")
     if args.trials < 1 or args.jobs < 1:
         raise UsageError("--trials and --jobs must be 1 or more")
-    base = load_config(args.config)
+    base = load_config(args.config, args.world)
     journal = None if args.storage else Path(args.journal)
     if journal is not None and not journal.parent.exists():
         journal = None  # its folder is made when the study starts (out/ by default)
@@ -426,6 +428,15 @@ def _fraction(text: str) -> float:
     return value
 
 
+def _add_world(p: argparse.ArgumentParser) -> None:
+    from .worlds import DEFAULT_WORLD, WORLDS
+
+    p.add_argument("--world", choices=list(WORLDS), default=DEFAULT_WORLD,
+                   help="the imperfections the config starts from: ideal (a clean world "
+                        "for debugging) or contest (the parts and the maze as a contest "
+                        f"shows them; models/README.md); default {DEFAULT_WORLD}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mousesim", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -476,6 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--config", help="TOML file with a [sim] table")
     p.add_argument("--json", help="write the time series here")
+    _add_world(p)
     p.set_defaults(func=cmd_drive)
     p = commands.add_parser("run", help="the whole mission: explore, return, speedrun")
     source = p.add_argument_group("maze (one of)")
@@ -493,6 +505,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spawn", action="store_true", help="stream to a live Rerun viewer")
     p.add_argument("--rrd-rate", type=float, default=50.0,
                    help="poses and plots per simulated second in the recording (default 50)")
+    _add_world(p)
     p.set_defaults(func=cmd_run, holds_signals=True)
 
     p = commands.add_parser(
@@ -514,6 +527,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--watchdog", type=float, default=60.0,
                    help="wall-clock seconds the program may go without a command (default 60)")
     p.add_argument("program", nargs=argparse.REMAINDER, metavar="-- PROGRAM [ARGS...]")
+    _add_world(p)
     p.set_defaults(func=cmd_mms, holds_signals=True)
 
     p = commands.add_parser("batch", help="missions on every maze of files and folders")
@@ -525,6 +539,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, help="simulated seconds per run (default 600)")
     p.add_argument("--json", help="write the summary and every run report here")
     p.add_argument("--csv", help="write one row per run here")
+    _add_world(p)
     p.set_defaults(func=cmd_batch, holds_signals=True)
 
     p = commands.add_parser("tune", help="tune the firmware's parameters with Optuna")
@@ -537,6 +552,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--study", default="mousesim", help="study name")
     p.add_argument("--config", help="base TOML config the trials start from")
     p.add_argument("--out", default="best.toml", help="where to write the best parameters")
+    _add_world(p)
     p.set_defaults(func=cmd_tune)
     return parser
 

@@ -193,8 +193,18 @@ def to_toml(tables: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
-def load_tables(path: str | Path, tables: dict[str, type]) -> dict[str, Any]:
-    """Read a TOML config file into ``{table: dataclass}``; a missing table gets defaults."""
+def from_tables(data: dict, tables: dict[str, type]) -> dict[str, Any]:
+    """``{table: dataclass}`` from tables already parsed (a named world's, say)."""
+    return {name: from_dict(cls, data.get(name, {}), table=name)
+            for name, cls in tables.items()}
+
+
+def load_tables(path: str | Path, tables: dict[str, type],
+                base: dict | None = None) -> dict[str, Any]:
+    """Read a TOML config file into ``{table: dataclass}``, its values on top of ``base``
+    (tables as a TOML file gives them); a missing table gets defaults."""
+    from .worlds import merged
+
     data, text = read_toml(path)
     unknown = sorted(set(data) - set(tables))
     if unknown:
@@ -205,5 +215,6 @@ def load_tables(path: str | Path, tables: dict[str, type]) -> dict[str, Any]:
         table = data.get(name, {})
         if not isinstance(table, dict):
             raise ConfigError(path, line_of(text, name, ""), f"{name} must be a table [{name}]")
+        table = merged((base or {}).get(name, {}), table)
         out[name] = from_dict(cls, table, path=path, text=text, table=name)
     return out

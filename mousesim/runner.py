@@ -28,6 +28,7 @@ from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Fi
 from . import signals
 from .maze import Maze
 from .sim import PhysicsWarning, SimConfig, Simulator
+from .worlds import DEFAULT_WORLD, world_tables
 
 MAX_TIME_LIMIT_S = 86_400.0
 """A simulated day: far beyond any mission, and finite."""
@@ -79,12 +80,15 @@ TABLES = {"run": RunConfig, "sim": SimConfig, "firmware": FirmwareConfig,
           "halfsize": HalfSizeFirmware}
 
 
-def load_config(path: str | Path | None) -> MissionConfig:
-    if path is None:
-        return MissionConfig()
-    from .config import ConfigError, line_of, load_tables, read_toml
+def load_config(path: str | Path | None, world: str = DEFAULT_WORLD) -> MissionConfig:
+    """The mission config of the TOML file ``path`` (None: the defaults) on top of the
+    named world's imperfections (:mod:`mousesim.worlds`)."""
+    from .config import ConfigError, from_tables, line_of, load_tables, read_toml
 
-    config = MissionConfig(**load_tables(path, TABLES))
+    base = world_tables(world)
+    if path is None:
+        return MissionConfig(**from_tables(base, TABLES))
+    config = MissionConfig(**load_tables(path, TABLES, base=base))
     try:
         config.firmware_for("halfsize")  # [halfsize] must fit with [firmware]
     except ValueError as error:

@@ -53,3 +53,17 @@ def test_values_at_the_edges_of_their_ranges_are_accepted(tmp_path):
     config = load_config(path)
     assert config.sim.steps_per_control == 4
     assert config.sim.tof.dropout_probability == 1.0
+
+
+def test_a_named_world_is_the_base_a_config_file_applies_on_top_of(tmp_path):
+    from mousesim.worlds import WORLDS
+
+    assert load_config(None).sim.tof.rays == 1  # ideal: today's defaults
+    contest = load_config(None, "contest")
+    for key, value in WORLDS["contest"]["sim"]["tof"].items():
+        assert getattr(contest.sim.tof, key) == value, key
+    path = tmp_path / "mine.toml"
+    path.write_text("[sim.tof]\nrays = 1\n[firmware]\nbase_pwm = 80\n")
+    mine = load_config(path, "contest")
+    assert mine.sim.tof.rays == 1 and mine.sim.tof.latency is True
+    assert mine.firmware.base_pwm == 80

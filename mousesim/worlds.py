@@ -1,0 +1,44 @@
+"""Named worlds: sets of imperfections a config starts from (``--world NAME``).
+
+- ``ideal``: the defaults, a clean world for debugging: one ray per sensor, no lost
+  rangings, readings without latency.
+- ``contest``: the parts and the maze as a contest shows them: the ToF parts' 25-degree
+  cone, range-status failures that grow with distance and incidence, occasional
+  crosstalk and lost rangings, and the ranging window's latency. The figures and
+  their sources are in models/README.md ("The contest world").
+
+A config file's own values apply on top of the world's.
+"""
+
+from __future__ import annotations
+
+WORLDS: dict[str, dict[str, dict]] = {
+    "ideal": {},
+    "contest": {
+        "sim": {"tof": {
+            "rays": 5,
+            "status_fail_at_max": 0.3,
+            "status_fail_grazing": 0.2,
+            "crosstalk_probability": 0.002,
+            "dropout_probability": 0.005,
+            "latency": True,
+        }},
+    },
+}
+DEFAULT_WORLD = "ideal"
+
+
+def world_tables(name: str) -> dict[str, dict]:
+    """The config tables of the world ``name``, as a TOML file would give them."""
+    if name not in WORLDS:
+        raise ValueError(f"unknown world {name!r}; valid: {', '.join(WORLDS)}")
+    return WORLDS[name]
+
+
+def merged(base: dict, over: dict) -> dict:
+    """``over`` on top of ``base``, table by table."""
+    out = dict(base)
+    for key, value in over.items():
+        out[key] = (merged(out[key], value) if isinstance(value, dict)
+                    and isinstance(out.get(key), dict) else value)
+    return out
