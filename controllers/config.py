@@ -46,6 +46,12 @@ VL6180X 25 ms): a side reading counts for a cell only this long after the sensor
 entered it, when it is surely of that cell."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
+WALL_AHEAD_MARGIN_CELLS = 0.5
+"""A front ranging within this (in cells) of the distance to the end of the cell is of
+a wall there, not of the next cell's far wall a cell further on."""
+WALL_AHEAD_RANGINGS = 2
+"""Fresh front rangings in a row that must agree before a wall ahead the map has open
+is believed (one short reading may be crosstalk)."""
 SIDE_WALL_SHARE = 0.25
 """A side wall is believed when at least this share of the control periods since the
 side sensor entered the cell (clear of its posts) read one. A lost ranging reads out

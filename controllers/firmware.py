@@ -29,6 +29,8 @@ from .config import (
     FIRST_PERIOD_S,
     MM_PER_M,
     SIDE_WALL_SHARE,
+    WALL_AHEAD_MARGIN_CELLS,
+    WALL_AHEAD_RANGINGS,
     FirmwareConfig,
     Geometry,
 )
@@ -79,6 +81,8 @@ class MouseFirmware:
         self._sampled_straight: Straight | None = None
         self._passing: tuple[tuple[int, int], int] | None = None
         """The cell being passed and the heading: its side walls are checked."""
+        self._walls_ahead = 0
+        """Fresh front rangings in a row that put a wall at the end of this cell."""
         self.walls_corrected = 0
         """Side walls a whole pass found otherwise than believed."""
         self.steering = Steering(config, self.odometry, self.sensing)
@@ -170,6 +174,8 @@ class MouseFirmware:
         front = self.sensing.trusted_front(readings)
         if front is not None:
             straight.front_ranging = (front, travelled)
+        if self.state == DRIVE and self.phase != RACE and straight.turn_m is None:
+            self._wall_ahead_check(readings, straight, travelled)
         if self.state == DRIVE and (straight.stop_m is not None or straight.turn_m is not None):
             self._front_correction(straight)
         if self.phase != RACE:
@@ -177,7 +183,8 @@ class MouseFirmware:
                 self._sampled_straight = straight
                 self.sensing.restart_votes()
                 self._passing = None
-            self.sensing.sample(readings, travelled, straight.next_sense_m, odo.t)
+            self.sensing.sample(readings, travelled, straight.next_sense_m, odo.t,
+                                odo.heading_error())
             self._check_passed_walls()
         if travelled < straight.next_sense_m:
             return
@@ -199,6 +206,32 @@ class MouseFirmware:
         if odo.cell in self.planner.goal_set:
             self.goal_reached = True
         self._decide_on_entry(travelled)
+
+    def _wall_ahead_check(self, readings: Readings, straight: Straight,
+                          travelled: float) -> None:
+        """The front sensor sees a wall at the end of this cell that the map has open
+        (a misread, or a wall not yet seen): believe it after two fresh rangings agree,
+        and stop at the cell's centre to decide again, instead of driving into it."""
+        odo, sensing = self.odometry, self.sensing
+        front = readings.tof_mm.get("front")
+        if (front is None or not sensing.front_fresh
+                or self.walls.wall(odo.cell, odo.heading) is True):
+            return
+        boundary_m = straight.next_sense_m - sensing.sense_offset_m  # of the cell ahead
+        to_wall_mm = (boundary_m - travelled) * MM_PER_M - sensing.front_to_boundary_mm
+        if to_wall_mm - front > -WALL_AHEAD_MARGIN_CELLS * self.config.geometry.cell_m * (
+                MM_PER_M):
+            self._walls_ahead += 1
+        else:
+            self._walls_ahead = 0
+        if self._walls_ahead < WALL_AHEAD_RANGINGS:
+            return
+        self._walls_ahead = 0
+        self.walls.set_wall(odo.cell, odo.heading, True)
+        self.walls_corrected += 1
+        centre_m = boundary_m - self.config.geometry.cell_m / 2
+        if straight.stop_m is None or straight.stop_m > centre_m:
+            self.motion.stop_at(max(centre_m, travelled))
 
     def _check_passed_walls(self) -> None:
         """A cell passed from end to end: its side walls as the whole pass saw them

@@ -18,6 +18,8 @@ outvotes it.
 
 from __future__ import annotations
 
+import math
+
 from .config import (
     FRONT_WALL_SHARE,
     FRONT_WINDOW_CELLS,
@@ -89,6 +91,9 @@ class WallSensing:
         self.front_wall_mm = front_at_sense_mm + cell_mm / 2
         """At the sense point, front readings below this are of this cell's far wall."""
         self.front_at_centre_mm = half_passage_mm - g.front_sensor_x_m * MM_PER_M
+        self.front_to_boundary_mm = (g.front_sensor_x_m + g.wall_thickness_m / 2) * MM_PER_M
+        """How much nearer the front sensor is to a wall on a cell boundary than the axle
+        is to the boundary."""
         """The front reading at a cell's centre with a wall ahead."""
         self.front_window_mm = (
             max(self.front_at_centre_mm + FRONT_WINDOW_MARGIN_MM, config.front_reliable_mm),
@@ -114,12 +119,16 @@ class WallSensing:
         self._last_front = front
 
     def sample(self, readings: Readings, travelled: float, next_sense_m: float,
-               t: float) -> None:
+               t: float, heading_error: float = 0.0) -> None:
         """Count this period's readings (time ``t``) towards the walls of the cell whose
         sense point is ``next_sense_m`` along the straight (driving, ``travelled`` along
-        it), and towards the side walls of the cell passed last."""
+        it), and towards the side walls of the cell passed last.
+
+        The side beams count only clear of the posts; a mouse ``heading_error`` radians
+        off the straight's line casts them askew, onto a post further along."""
         tof = readings.tof_mm
-        clear = POST_CLEARANCE_CELLS * self.cell_m
+        clear = (POST_CLEARANCE_CELLS * self.cell_m
+                 + self.side_wall_mm / MM_PER_M * abs(math.tan(heading_error)))
         along = travelled + self.side_sensor_x_m - (next_sense_m - self.sense_offset_m)
         if along > clear:  # the side sensors are inside the cell ahead, off its posts
             if self._zone_t is None:
