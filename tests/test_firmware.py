@@ -24,6 +24,7 @@ from controllers.firmware import (
     MouseFirmware,
 )
 from controllers.hal import Command, Readings
+from controllers.wallmap import step
 from mousesim import mazegen
 from mousesim.maze import Maze
 
@@ -369,3 +370,30 @@ def test_a_wall_misread_on_the_way_in_is_corrected_when_the_cell_is_passed():
     # passed from end to end: the whole pass saw the wall again
     assert firmware.walls.wall(cell, west) is True
     assert firmware.walls_corrected == 1
+
+
+def test_a_front_wall_misread_as_open_is_seen_in_time_and_the_mouse_stops():
+    """Each interior front wall is misread as open at the sense point, the first time:
+    the front rangings that follow put a wall at the end of the cell, so the mouse
+    believes it, stops at the centre and decides again (the kinematic mouse would
+    drive through the wall otherwise: it has no collisions)."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    original = firmware._log_walls
+    misread = set()
+
+    def misreading(readings, at_centre, sense_m=None):
+        original(readings, at_centre, sense_m)
+        cell, heading = firmware.odometry.cell, firmware.odometry.heading
+        if (not at_centre and maze.has_wall(cell, heading) and cell not in misread
+                and firmware.walls.contains(step(cell, heading))):
+            firmware.walls.set_wall(cell, heading, False)
+            misread.add(cell)
+
+    firmware._log_walls = misreading
+    _, _, cells = fly(maze, firmware)
+    t = firmware.telemetry()
+    assert len(misread) >= 3
+    assert t.phase == DONE, t.message
+    assert firmware.walls_corrected >= 1  # (a misread the mouse never faced again stays)
+    assert len(cells) - 1 == maze.shortest_path_length()
