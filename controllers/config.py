@@ -11,7 +11,6 @@ with its unit and where it comes from.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 
 from .hal import PWM_MAX
@@ -47,9 +46,6 @@ VL6180X 25 ms): a side reading counts for a cell only this long after the sensor
 entered it, when it is surely of that cell."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
-FRONT_VOTE_MAX_ERROR_RAD = math.radians(4.0)
-"""Front readings vote on the wall ahead only while the mouse is this close to the
-straight's line: further askew, the beam meets a side wall within a metre."""
 WALL_AHEAD_MARGIN_CELLS = 0.5
 """A front ranging within this (in cells) of the distance to the end of the cell is of
 a wall there, not of the next cell's far wall a cell further on."""

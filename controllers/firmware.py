@@ -27,7 +27,6 @@ from __future__ import annotations
 from .config import (
     CHECK_MIN_PERIODS,
     FIRST_PERIOD_S,
-    FRONT_VOTE_MAX_ERROR_RAD,
     MM_PER_M,
     SIDE_WALL_SHARE,
     WALL_AHEAD_MARGIN_CELLS,
@@ -216,13 +215,10 @@ class MouseFirmware:
         odo, sensing = self.odometry, self.sensing
         front = readings.tof_mm.get("front")
         if (front is None or not sensing.front_fresh
-                or abs(odo.heading_error()) >= FRONT_VOTE_MAX_ERROR_RAD
                 or self.walls.wall(odo.cell, odo.heading) is True):
             return
         boundary_m = straight.next_sense_m - sensing.sense_offset_m  # of the cell ahead
         to_wall_mm = (boundary_m - travelled) * MM_PER_M - sensing.front_to_boundary_mm
-        if to_wall_mm < self.config.front_reliable_mm:
-            return  # the sensor is at the boundary or past it: no wall there
         if to_wall_mm - front > -WALL_AHEAD_MARGIN_CELLS * self.config.geometry.cell_m * (
                 MM_PER_M):
             self._walls_ahead += 1

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 from .config import (
-    FRONT_VOTE_MAX_ERROR_RAD,
     FRONT_WALL_SHARE,
     FRONT_WINDOW_CELLS,
     FRONT_WINDOW_MARGIN_MM,
@@ -144,9 +143,7 @@ class WallSensing:
             else:  # the sensors near its far posts: the pass is complete
                 passed.done = True
         front = tof.get("front")
-        # where the wall is along the straight (out of range: far); askew, the beam
-        # falls on a side wall, and says nothing of the wall ahead
-        if front is not None and abs(heading_error) < FRONT_VOTE_MAX_ERROR_RAD:
+        if front is not None:  # where the wall is along the straight (out of range: far)
             self.front_seen.append(travelled + front / MM_PER_M)
 
     def _vote_sides(self, tof: dict, votes: dict) -> None:
