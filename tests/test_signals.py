@@ -25,8 +25,8 @@ def _start(tmp_path, *args, **popen) -> subprocess.Popen:
 
 
 def _run(tmp_path) -> subprocess.Popen:
-    """A long mission (a 32x32 maze) with a report and a recording."""
-    return _start(tmp_path, "run", "--seed", 3, "--size", 32, "--json", tmp_path / "run.json",
+    """A long mission (a bundled 32x32 contest maze) with a report and a recording."""
+    return _start(tmp_path, "run", "--maze", "japan2019hef", "--json", tmp_path / "run.json",
                   "--rrd", tmp_path / "run.rrd")
 
 
