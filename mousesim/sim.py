@@ -63,6 +63,14 @@ VL6180X = ToFPart(name="vl6180x", min_range_m=0.005, max_range_m=0.200, update_p
 TOF_PARTS = {p.name: p for p in (VL53L0X, VL6180X)}
 
 
+CONE_CENTRE_SHARE = 1 - math.exp(-0.5)
+"""The share of the beam the axis ray stands for: a Gaussian beam whose intensity falls
+to 1/e^2 at the cone's edge carries this within half the cone's angle."""
+CONE_RAY_SHARES = np.array([CONE_CENTRE_SHARE] + [(1 - CONE_CENTRE_SHARE) / 4] * 4)
+"""Of the axis ray and the four at the cone's edge."""
+RAY_CUTOFF_M = 10.0
+"""Far beyond any maze: a ray that meets nothing within it meets nothing."""
+
 REQUIRED_TOF_SENSORS = ("front", "left", "right")
 """The sensors the firmware's wall sensing reads."""
 MAX_NOISE_SCALE = 100.0
@@ -93,7 +101,7 @@ class ToFConfig:
     """Chance that a new reading is lost and reads out of range."""
     rays: int = 1
     """Rays per sensor: 1 along the axis, or 5 (axis and four at the edge of the cone);
-    the reading is the nearest hit, as the part reports the strongest near return."""
+    with 5 the reading is the signal-weighted mean distance of what the cone meets."""
     status_fail_at_max: float = 0.0
     """Chance of a range-status failure (the part reports out of range: too little
     signal) for a target at the part's maximum range; it grows with the square of the
@@ -267,6 +275,11 @@ class Simulator:
         self._tof_window = [math.inf] * len(self.tof_names)
         """Each part's distance at the start of its ranging window (with latency)."""
         self._cone = self._cone_directions(config.tof.rays)
+        self._ray_geoms = np.zeros(len(self._cone), dtype=np.int32)
+        self._ray_dists = np.zeros(len(self._cone))
+        self._ray_normals = np.zeros(3 * len(self._cone))
+        self._reflectance = np.ones(model.ngeom)
+        """Of each geom the rays can meet: white walls are 1."""
 
         self.touches = 0
         self._last_touch_s = -math.inf
@@ -360,28 +373,40 @@ class Simulator:
         s, c = math.sin(half), math.cos(half)
         return np.array([[0, 0, 1], [s, 0, c], [-s, 0, c], [0, s, c], [0, -s, c]], dtype=float)
 
-    def _true_range(self, index: int) -> tuple[float, float]:
-        """Distance (m) from the sensor to the nearest wall along its rays (inf for
-        none), and the cosine of the angle at which that ray meets the wall.
+    def _cast(self, index: int) -> tuple[float, float, float]:
+        """What sensor ``index`` sees now: the distance (m) it ranges (inf for nothing),
+        the cosine of the angle of incidence there, and the return signal (the signal of
+        a white wall met head-on at 1 m is 1; it falls with the square of the distance).
 
-        The rays of MuJoCo's rangefinder (the site's +z axis), cast only at a
-        ranging; they see the maze's walls and posts (geom group 0), never the floor
-        nor the mouse itself. The walls and posts stand square to the maze's axes, so
-        a ray meets a face at the angle between it and the nearest axis."""
+        The rays of MuJoCo's rangefinder (the site's +z axis), cast only at a ranging;
+        they see the maze's walls and posts (geom group 0), never the floor nor the mouse
+        itself. One ray: what it meets, at the wall's reflectance. The cone: each ray
+        stands for a share of the beam (:data:`CONE_RAY_SHARES`) and returns the light
+        of a matt surface (share x reflectance x cosine of incidence / distance
+        squared); the part reports the signal-weighted mean distance of the returns, as
+        the VL53L0X and VL6180X do for several targets in their field of view."""
         site = self._tof_sites[index]
         origin = self.data.site_xpos[site]
-        frame = self.data.site_xmat[site].reshape(3, 3)
-        geom = np.zeros(1, dtype=np.int32)
-        best, incidence = math.inf, 1.0
-        for direction in self._cone:
-            world = frame @ direction
-            dist = mujoco.mj_ray(self.model, self.data, origin, world,
-                                 self._ray_groups, 1, self._mouse_body, geom)
-            if dist >= 0 and dist < best:
-                best = dist
-                incidence = max(abs(world[0]), abs(world[1])) / max(
-                    math.hypot(world[0], world[1]), 1e-12)
-        return best, incidence
+        directions = self._cone @ self.data.site_xmat[site].reshape(3, 3).T
+        rays = len(directions)
+        geoms = self._ray_geoms[:rays]
+        dists = self._ray_dists[:rays]
+        normals = self._ray_normals[:3 * rays]
+        mujoco.mj_multiRay(self.model, self.data, origin, directions.ravel(),
+                           self._ray_groups, 1, self._mouse_body, geoms, dists, normals,
+                           rays, RAY_CUTOFF_M)
+        hit = dists >= 0
+        if not hit.any():
+            return math.inf, 1.0, 0.0
+        cosines = np.abs(np.einsum("ij,ij->i", directions, normals.reshape(rays, 3)))
+        reflectance = self._reflectance[geoms[hit]]
+        if rays == 1:
+            distance = float(dists[0])
+            return distance, float(cosines[0]), float(reflectance[0]) / distance**2
+        d = dists[hit]
+        signals = CONE_RAY_SHARES[hit] * reflectance * cosines[hit] / d**2
+        total = float(signals.sum())
+        return (float(signals @ d) / total, float(signals @ cosines[hit]) / total, total)
 
     def _update_tof(self, force: bool = False) -> None:
         now = self.data.time
@@ -392,7 +417,7 @@ class Simulator:
             if not force and now < self._tof_next[i]:
                 continue  # the part holds its last reading between rangings
             self._tof_next[i] = max(self._tof_next[i] + part.update_period_s, now)
-            true, incidence = self._true_range(i)
+            true, incidence, signal = self._cast(i)
             self._tof_true_m[name] = true
             if tof.latency:
                 # the part averages over its window: for a steady motion, the distance at
@@ -400,20 +425,28 @@ class Simulator:
                 start, self._tof_window[i] = self._tof_window[i], true
                 if math.isfinite(start) and math.isfinite(true):
                     true = (start + true) / 2
-            self._tof_mm[name] = self._tof_model(true, part, tof, incidence)
+            self._tof_mm[name] = self._tof_model(true, part, tof, incidence, signal)
         self._tof_due = min(self._tof_next)
 
     def _tof_model(self, true_m: float, part: ToFPart, tof: ToFConfig,
-                   incidence: float = 1.0) -> int:
+                   incidence: float = 1.0, signal: float | None = None) -> int:
         """What the part reports (mm) for a true distance (m) met at the angle whose
-        cosine is ``incidence``."""
+        cosine is ``incidence``, with a return ``signal`` (:meth:`_cast`; by default a
+        white wall's, head-on).
+
+        The part sees a target whose signal is at least a white wall's at its maximum
+        range; its range-status failures grow as the signal falls towards that."""
         rng = self._rng
-        if true_m > part.max_range_m:
+        if signal is None:
+            signal = true_m ** -2 if true_m > 0 else math.inf
+        # (distance / maximum range) squared of a white wall, head-on, of this signal
+        weakness = 1 / (signal * part.max_range_m**2) if signal > 0 else math.inf
+        if weakness > 1 + 1e-12:
             return part.out_of_range_mm
         dropout = tof.dropout_probability
         if tof.status_fail_at_max or tof.status_fail_grazing:
             dropout = 1 - ((1 - dropout)
-                           * (1 - tof.status_fail_at_max * (true_m / part.max_range_m) ** 2)
+                           * (1 - tof.status_fail_at_max * weakness)
                            * (1 - tof.status_fail_grazing * (1 - incidence)))
         if tof.crosstalk_probability and rng.random() < tof.crosstalk_probability:
             true_m = rng.uniform(part.min_range_m, max(true_m, part.min_range_m))

@@ -9,6 +9,7 @@ from helpers import encoder_distance, open_maze, run_pwm
 from controllers.hal import Command
 from mousesim import config as cfg
 from mousesim import mazegen
+from mousesim.maze import parse_text
 from mousesim.sim import VL53L0X, SimConfig, Simulator, ToFConfig
 
 
@@ -191,41 +192,75 @@ def test_config_validation_and_toml(tmp_path):
         cfg.load_tables(path, {"sim": SimConfig})
 
 
-def test_five_ray_cone_sees_a_wall_the_axis_misses():
-    """A cone catches a post just off the axis; a single ray does not."""
+def _placed(sim, x, y, yaw=0.0):
+    q = sim.data.qpos
+    q[0], q[1] = x, y
+    q[3:7] = [math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
+    mujoco.mj_forward(sim.model, sim.data)
+    sim._update_tof(force=True)
+    return sim
+
+
+def test_the_cone_reads_the_signal_weighted_mean_of_what_it_meets():
+    """A post just off the axis pulls the cone's reading in by its share of the light;
+    a single ray does not see it. Expected figures worked out from the geometry."""
     maze = open_maze(3, 3)
-    one = Simulator(maze, SimConfig(tof=ToFConfig(rays=1, noise_scale=0)))
-    five = Simulator(maze, SimConfig(tof=ToFConfig(rays=5, noise_scale=0)))
-    for sim in (one, five):
-        q = sim.data.qpos
-        q[0], q[1] = 0.27, 0.18 + 0.012  # facing east, just beside a wall line
-        q[3:7] = [1, 0, 0, 0]
-        mujoco.mj_forward(sim.model, sim.data)
-        sim._update_tof(force=True)
-    # the front sensor's axis passes 6 mm beside the post ahead at (0.36, 0.18) and reads
-    # the far wall; the cone's edge ray (12.5 degrees off the axis) meets the post's
-    # north face, 6 mm aside, 27 mm on (inside the post's 0.354..0.366 m span in x)
-    edge_ray_m = (0.192 - 0.186) / math.sin(math.radians(12.5))
-    assert one.true_tof_m()["front"] > 0.2
-    assert five.true_tof_m()["front"] == pytest.approx(edge_ray_m, abs=0.001)
-    assert five.readings().tof_mm["front"] < one.readings().tof_mm["front"]
+    one = _placed(Simulator(maze, SimConfig(tof=ToFConfig(rays=1, noise_scale=0))),
+                  0.27, 0.192)
+    five = _placed(Simulator(maze, SimConfig(tof=ToFConfig(rays=5, noise_scale=0))),
+                   0.27, 0.192)
+    # facing east, the front sensor at x = 0.33 m, 6 mm north of the post at (0.36, 0.18):
+    # the axis meets the outer wall's face at x = 0.534 m; the ray 12.5 degrees south meets
+    # the post's north face 6 mm aside (27 mm on, inside its 0.354..0.366 m span), edge-on;
+    # the ray north meets the outer wall; the upper ray passes over it, the lower one
+    # meets only the floor, which the part does not see
+    edge = math.radians(12.5)
+    centre_share = 1 - math.exp(-0.5)  # a Gaussian beam, 1/e^2 at the cone's edge
+    edge_share = (1 - centre_share) / 4
+    returns = [(0.204, centre_share * 1.0),
+               (0.006 / math.sin(edge), edge_share * math.sin(edge)),
+               (0.204 / math.cos(edge), edge_share * math.cos(edge))]
+    signals = [share / d**2 for d, share in returns]
+    expected_m = sum(s * d for s, (d, _) in zip(signals, returns)) / sum(signals)
+    assert one.true_tof_m()["front"] == pytest.approx(0.204, abs=1e-6)
+    assert five.true_tof_m()["front"] == pytest.approx(expected_m, abs=1e-6)
+    assert five.readings().tof_mm["front"] == round(expected_m * 1000)
 
 
 def test_the_cone_does_not_read_the_floor():
     """In open floor, with no wall within a side sensor's range, the five-ray cone reads
     out of range as the single ray does: its lower rays meet the floor, which the part
     does not report."""
-    maze = open_maze(5, 5)
-    five = Simulator(maze, SimConfig(tof=ToFConfig(rays=5, noise_scale=0)))
-    q = five.data.qpos
-    q[0], q[1] = 0.45, 0.45  # the middle of the open floor, facing east
-    q[3:7] = [1, 0, 0, 0]
-    mujoco.mj_forward(five.model, five.data)
-    five._update_tof(force=True)
-    # a lower ray would meet the floor about 130 mm out (these sensors read 129 mm here
-    # while the rays saw the floor); the nearest hits are posts, beyond the VL6180X's 200 mm
-    assert min(five.true_tof_m()["left"], five.true_tof_m()["right"]) > 0.2
+    five = _placed(Simulator(open_maze(5, 5), SimConfig(tof=ToFConfig(rays=5, noise_scale=0))),
+                   0.45, 0.45)
+    # a lower ray would meet the floor about 130 mm out (these sensors read 129 mm while
+    # the rays saw the floor)
     assert five.readings().tof_mm["left"] == five.readings().tof_mm["right"] == 255
+
+
+def test_a_wall_at_the_cone_edge_alone_is_too_weak_to_read():
+    """Beside an open side, the cone's forward edge ray meets the corner of the
+    neighbour's cross wall edge-on, 65 mm out: too little light for the VL6180X (the
+    axis meets a wall beyond its 200 mm), which reads out of range. Read as the nearest
+    hit, it would be a wall of this cell."""
+    maze = parse_text("""\
+o---o---o
+|   |   |
+o   o---o
+|       |
+o---o---o
+""")
+    # facing east in cell (0, 0), its north side open; the left sensor 14 mm short of the
+    # west face (x = 0.174 m) of the wall between (0, 1) and (1, 1)
+    sim = Simulator(maze, SimConfig(tof=ToFConfig(rays=5, noise_scale=0)))
+    sensor = sim.model.site("tof_left").pos
+    _placed(sim, 0.160 - sensor[0], 0.09)
+    edge = math.radians(12.5)
+    edge_ray_m = 0.014 / math.sin(edge)
+    assert 0.09 + sensor[1] + edge_ray_m * math.cos(edge) > 0.174  # on that wall's face
+    axis_m = 0.354 - (0.09 + sensor[1])  # to the north wall of (0, 1)
+    assert axis_m > 0.2 and edge_ray_m * 1000 < 146  # 146 mm: the firmware's wall limit
+    assert sim.readings().tof_mm["left"] == 255
 
 
 def _share_lost(tof, true_m, incidence=1.0, draws=20000):
