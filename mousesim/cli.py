@@ -151,9 +151,11 @@ def cmd_world_export(args) -> int:
     from . import world
 
     maze = mazes.load(args.maze)
-    output.check({"--output": args.output}, (args.maze,))
-    scale = world.scale_by_name(args.scale) if args.scale else None
-    built = world.build(maze, scale)
+    output.check({"--output": args.output}, (args.maze, args.config))
+    sim = _load_sim_config(args.config, args.world)
+    scale = args.scale or sim.scale
+    built = world.build(maze, world.scale_by_name(scale) if scale else None, build=sim.maze,
+                        seed=args.seed)
     output.write(args.output, built.to_xml().encode())
     print(f"wrote {args.output}: {built.scale.name} scale, {built.model.ngeom} geoms")
     return 0
@@ -478,6 +480,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scale", choices=["classic", "halfsize"],
                    help="maze scale (default: classic up to 16x16, half-size above)")
     p.add_argument("-o", "--output", required=True)
+    p.add_argument("--config", help="TOML file whose [sim.maze] table builds the maze")
+    p.add_argument("--seed", type=int, default=0, help="draws the build's tolerances")
+    _add_world(p)
     p.set_defaults(func=cmd_world_export)
 
     p = commands.add_parser("drive", help="open-loop driving at fixed PWM (system identification)")

@@ -24,7 +24,7 @@ from controllers.config import check_ranges
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .maze import Maze
-from .world import TOF_SENSORS, TOUCH_SENSOR, WALL_GROUP, MazeScale, World, build
+from .world import TOF_SENSORS, TOUCH_SENSOR, WALL_GROUP, MazeBuild, MazeScale, World, build
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -168,6 +168,8 @@ class SimConfig:
     scale: str = ""
     """Maze scale, "classic" or "halfsize"; empty for the default by maze size."""
     tof: ToFConfig = field(default_factory=ToFConfig)
+    maze: MazeBuild = field(default_factory=MazeBuild)
+    """The maze as built: its parts off the rules' figures (``[sim.maze]``)."""
 
     def __post_init__(self) -> None:
         check_ranges(self, {"physics_period_s": PHYSICS_PERIOD_RANGE_S,
@@ -228,7 +230,7 @@ class Simulator:
             from .world import scale_by_name
 
             world = build(maze, scale_by_name(config.scale) if config.scale else None,
-                          rangefinders=False)
+                          rangefinders=False, build=config.maze, seed=seed)
         self.world = world
         self.maze = maze
         self.model = model = world.model
@@ -252,6 +254,8 @@ class Simulator:
         self.motor_factors = config.motor_factors or drawn  # drawn either way: same streams
         for side in ("left", "right"):
             model.geom(f"wheel_{side}_tyre").friction[0] = config.tyre_friction
+        for panel, grip in world.floor_grip.items():  # a panel's own friction on the tyres
+            model.geom(panel).friction[0] = config.tyre_friction * grip
         # the motor driver: battery voltage times duty, times each motor's factor
         self._volts_per_pwm = tuple(config.battery_voltage * f / PWM_MAX
                                     for f in self.motor_factors)
@@ -280,6 +284,8 @@ class Simulator:
         self._ray_normals = np.zeros(3 * len(self._cone))
         self._reflectance = np.ones(model.ngeom)
         """Of each geom the rays can meet: white walls are 1."""
+        for name, value in world.reflectance.items():
+            self._reflectance[model.geom(name).id] = value
 
         self.touches = 0
         self._last_touch_s = -math.inf

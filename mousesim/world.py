@@ -12,11 +12,12 @@ covers it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
+from controllers.config import MM_PER_M, check_ranges
 from models import MOUSE_XML
 
 from .maze import Cell, Maze
@@ -43,6 +44,62 @@ CLASSIC = MazeScale(name="classic", cell=0.180, wall_thickness=0.012, wall_heigh
 HALF_SIZE = MazeScale(name="halfsize", cell=0.090, wall_thickness=0.006, wall_height=0.025,
                       mouse_scale=0.5)
 SCALES = {s.name: s for s in (CLASSIC, HALF_SIZE)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class MazeBuild:
+    """The maze as a workshop builds it: each figure is the most a part is off (each
+    draw uniform within it, seeded). All zero: the maze exactly to the rules' figures."""
+
+    wall_offset_mm: float = 0.0
+    """Each wall's centre line off its lattice line, sideways."""
+    wall_angle_deg: float = 0.0
+    """Each wall turned about its middle."""
+    post_offset_mm: float = 0.0
+    """Each post's centre off its lattice point, along each axis."""
+    wall_thickness_mm: float = 0.0
+    """Each wall and post thicker or thinner than the rules' figure."""
+    wall_height_mm: float = 0.0
+    """Each wall and post taller or lower."""
+    gap_mm: float = 0.0
+    """The gap between each end of a wall and its post."""
+    floor_step_mm: float = 0.0
+    """The step between two floor panels: each panel's top is up or down by half of it."""
+    floor_friction_spread: float = 0.0
+    """Each floor panel's grip on the tyres, as a factor within 1 -/+ this."""
+    reflectance_spread: float = 0.0
+    """Each wall's and post's reflectance, as a factor within 1 - this and 1 (white)."""
+    panel_cells: int = 4
+    """A floor panel's side, in cells."""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, {"wall_offset_mm": (0.0, MAX_BUILD_ERROR_MM),
+                            "wall_angle_deg": (0.0, MAX_WALL_ANGLE_DEG),
+                            "post_offset_mm": (0.0, MAX_BUILD_ERROR_MM),
+                            "wall_thickness_mm": (0.0, MAX_THICKNESS_ERROR_MM),
+                            "wall_height_mm": (0.0, MAX_BUILD_ERROR_MM),
+                            "gap_mm": (0.0, MAX_BUILD_ERROR_MM),
+                            "floor_step_mm": (0.0, MAX_BUILD_ERROR_MM),
+                            "floor_friction_spread": (0.0, 0.9),
+                            "reflectance_spread": (0.0, 0.9),
+                            "panel_cells": (1, 64)})
+
+    @property
+    def exact(self) -> bool:
+        """Every part where the rules put it: walls merged into runs, as before."""
+        return not any((self.wall_offset_mm, self.wall_angle_deg, self.post_offset_mm,
+                        self.wall_thickness_mm, self.wall_height_mm, self.gap_mm))
+
+
+MAX_BUILD_ERROR_MM = 5.0
+"""Beyond the rules' tolerance of 5% of a classic wall's 50 mm height, and far beyond the
+1 mm a careful build shows."""
+MAX_THICKNESS_ERROR_MM = 2.5
+"""Less than half the half-size maze's 6 mm wall."""
+MAX_WALL_ANGLE_DEG = 3.0
+BUILD_STREAM = 0x6D617A65
+"""Seeds the build's draws apart from the simulator's: a seed draws the same maze
+whatever the sensors and motors draw."""
 
 
 def default_scale(maze: Maze) -> MazeScale:
@@ -163,48 +220,44 @@ class World:
     scale: MazeScale
     start_pose: tuple[float, float, float]
     """Mouse pose at the start: x, y (m), yaw (rad, 0 = east)."""
+    reflectance: dict = field(default_factory=dict)
+    """Of each wall and post not white (1), by geom name."""
+    floor_grip: dict = field(default_factory=dict)
+    """Each floor panel's grip on the tyres as a factor on their friction, by geom name
+    (empty: one floor, the tyres' own friction)."""
 
     def to_xml(self) -> str:
         return self.spec.to_xml()
 
 
-def build_spec(maze: Maze, scale: MazeScale | None = None) -> tuple[mujoco.MjSpec, MazeScale]:
-    """The MjSpec of the mouse in ``maze``, facing north in the start cell."""
+def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | None = None,
+               seed: int = 0) -> tuple[mujoco.MjSpec, MazeScale, dict, dict]:
+    """The MjSpec of the mouse in ``maze``, facing north in the start cell, built to the
+    tolerances ``build`` (drawn from ``seed``); and the reflectance of each wall and
+    post and the grip of each floor panel that differ from 1, by geom name."""
     scale = scale or default_scale(maze)
+    build = build or MazeBuild()
     spec = mujoco.MjSpec.from_file(str(MOUSE_XML))
     spec.modelname = f"mousesim {maze.name or 'maze'} {maze.width}x{maze.height}"
     scale_mouse(spec, scale.mouse_scale)
-    c, t, h = scale.cell, scale.wall_thickness, scale.wall_height
+    c, t = scale.cell, scale.wall_thickness
 
     spec.add_material(name="maze_floor", rgba=[0.1, 0.1, 0.1, 1])
     spec.add_material(name="maze_wall", rgba=[0.92, 0.92, 0.9, 1])
     spec.add_material(name="maze_post", rgba=[0.8, 0.15, 0.1, 1])
     spec.worldbody.add_light(name="sun", pos=[maze.width * c / 2, maze.height * c / 2, 3],
                              dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-    # Floor friction is low: MuJoCo takes the larger of two geoms' friction, so
-    # the tyre sets tyre-floor friction and the skid sets skid-floor friction.
-    half = [maze.width * c / 2 + t, maze.height * c / 2 + t, 0.005]
-    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
-                  pos=[maze.width * c / 2, maze.height * c / 2, -0.005],
-                  friction=[0.1, 0.005, 0.0001], material="maze_floor", group=FLOOR_GROUP,
-                  contype=FLOOR_CONTACT, conaffinity=FLOOR_CONTACT)
+    grip = _add_floor(spec, maze, scale, build, _stream(seed, 1))
     body = spec.worldbody.add_body(name=MAZE_BODY)
-    for axis, line, first, last in wall_runs(maze):
-        length = (last - first + 1) * c + t
-        middle = (first + last + 1) / 2 * c
-        if axis == "h":
-            pos, size = [middle, line * c, h / 2], [length / 2, t / 2, h / 2]
-        else:
-            pos, size = [line * c, middle, h / 2], [t / 2, length / 2, h / 2]
-        body.add_geom(name=f"wall_{axis}{line}_{first}_{last}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      pos=pos, size=size, friction=[0.3, 0.005, 0.0001],
-                      material="maze_wall", group=WALL_GROUP,
-                      contype=WALL_CONTACT, conaffinity=WALL_CONTACT)
-    for px, py in bare_posts(maze):
-        body.add_geom(name=f"post_{px}_{py}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      pos=[px * c, py * c, h / 2], size=[t / 2, t / 2, h / 2],
-                      friction=[0.3, 0.005, 0.0001], material="maze_post", group=WALL_GROUP,
-                      contype=WALL_CONTACT, conaffinity=WALL_CONTACT)
+    if build.exact:
+        _add_exact_walls(body, maze, scale)
+    else:
+        _add_built_walls(body, maze, scale, build, _stream(seed, 2))
+    reflectance = {}
+    if build.reflectance_spread:
+        rng = _stream(seed, 3)
+        for geom in body.geoms:  # in the order added: the same draws for the same maze
+            reflectance[geom.name] = 1 - build.reflectance_spread * float(rng.random())
 
     # Contacts between the mouse and the walls or posts: the touch count's source.
     spec.add_sensor(name=TOUCH_SENSOR, type=mujoco.mjtSensor.mjSENS_CONTACT,
@@ -226,7 +279,127 @@ def build_spec(maze: Maze, scale: MazeScale | None = None) -> tuple[mujoco.MjSpe
                                                camera_height])
     spec.stat.center = [maze.width * c / 2, maze.height * c / 2, 0]
     spec.stat.extent = max(maze.width, maze.height) * c
-    return spec, scale
+    return spec, scale, reflectance, grip
+
+
+def _stream(seed: int, part: int) -> np.random.Generator:
+    """The build's draws for one kind of part, apart from every other kind's."""
+    return np.random.default_rng([seed, BUILD_STREAM, part])
+
+
+WALL_FRICTION = [0.3, 0.005, 0.0001]
+"""Painted wood on the chassis and the wheel rims."""
+FLOOR_FRICTION = [0.1, 0.005, 0.0001]
+"""Low: MuJoCo takes the larger of two geoms' friction, so the tyre sets tyre-floor
+friction and the skid sets skid-floor friction."""
+FLOOR_THICKNESS_M = 0.01
+
+
+def _add_floor(spec: mujoco.MjSpec, maze: Maze, scale: MazeScale, build: MazeBuild,
+               rng: np.random.Generator) -> dict:
+    """One floor, or floor panels ``panel_cells`` square, each a step up or down and of
+    its own grip; returns each panel's grip factor by geom name (none for one floor)."""
+    c, t = scale.cell, scale.wall_thickness
+    floor = {"type": mujoco.mjtGeom.mjGEOM_BOX, "material": "maze_floor",
+             "group": FLOOR_GROUP, "contype": FLOOR_CONTACT, "conaffinity": FLOOR_CONTACT}
+    if not (build.floor_step_mm or build.floor_friction_spread):
+        half = [maze.width * c / 2 + t, maze.height * c / 2 + t, FLOOR_THICKNESS_M / 2]
+        spec.worldbody.add_geom(name="floor", size=half, friction=FLOOR_FRICTION,
+                                pos=[maze.width * c / 2, maze.height * c / 2,
+                                     -FLOOR_THICKNESS_M / 2], **floor)
+        return {}
+    grip = {}
+    n = build.panel_cells
+    for px in range(0, maze.width, n):
+        for py in range(0, maze.height, n):
+            # the outer panels reach under the outer walls' half thickness
+            x0, x1 = px * c - (t if px == 0 else 0), min(px + n, maze.width) * c
+            y0, y1 = py * c - (t if py == 0 else 0), min(py + n, maze.height) * c
+            x1 += t if px + n >= maze.width else 0
+            y1 += t if py + n >= maze.height else 0
+            top = build.floor_step_mm / MM_PER_M * (float(rng.random()) - 0.5)
+            factor = 1 + build.floor_friction_spread * (2 * float(rng.random()) - 1)
+            name = f"floor_{px // n}_{py // n}"
+            geom = spec.worldbody.add_geom(
+                name=name, size=[(x1 - x0) / 2, (y1 - y0) / 2, FLOOR_THICKNESS_M / 2],
+                pos=[(x0 + x1) / 2, (y0 + y1) / 2, top - FLOOR_THICKNESS_M / 2],
+                friction=FLOOR_FRICTION, **floor)
+            if build.floor_friction_spread:
+                # the panel's own friction on the tyres: of a higher priority than the
+                # tyre's, with the contact MuJoCo mixes of the two equal-priority geoms
+                # (the mean of their time constants); the skids' priority is higher still
+                tyre = spec.geom("wheel_left_tyre").solref
+                geom.solref = [(tyre[0] + geom.solref[0]) / 2, tyre[1]]
+                geom.priority = PANEL_PRIORITY
+                grip[name] = factor
+    if grip:
+        for skid in ("front_skid", "rear_skid"):
+            spec.geom(skid).priority = PANEL_PRIORITY + 1
+    return grip
+
+
+PANEL_PRIORITY = 1
+
+
+def _wall_box(body, name: str, pos, size, material: str, angle: float = 0.0) -> None:
+    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size,
+                  quat=[math.cos(angle / 2), 0, 0, math.sin(angle / 2)],
+                  friction=WALL_FRICTION, material=material, group=WALL_GROUP,
+                  contype=WALL_CONTACT, conaffinity=WALL_CONTACT)
+
+
+def _add_exact_walls(body, maze: Maze, scale: MazeScale) -> None:
+    """Collinear walls merged into one box each, and boxes for the posts they leave."""
+    c, t, h = scale.cell, scale.wall_thickness, scale.wall_height
+    for axis, line, first, last in wall_runs(maze):
+        length = (last - first + 1) * c + t
+        middle = (first + last + 1) / 2 * c
+        if axis == "h":
+            pos, size = [middle, line * c, h / 2], [length / 2, t / 2, h / 2]
+        else:
+            pos, size = [line * c, middle, h / 2], [t / 2, length / 2, h / 2]
+        _wall_box(body, f"wall_{axis}{line}_{first}_{last}", pos, size, "maze_wall")
+    for px, py in bare_posts(maze):
+        _wall_box(body, f"post_{px}_{py}", [px * c, py * c, h / 2], [t / 2, t / 2, h / 2],
+                  "maze_post")
+
+
+def _add_built_walls(body, maze: Maze, scale: MazeScale, build: MazeBuild,
+                     rng: np.random.Generator) -> None:
+    """Every wall between its two posts and every post, each off by its own draw."""
+    c, t, h = scale.cell, scale.wall_thickness, scale.wall_height
+
+    def within(bound: float) -> float:  # always drawn: one part's draws never shift another's
+        return bound * (2 * float(rng.random()) - 1)
+
+    def off(bound_mm: float) -> float:
+        return within(bound_mm) / MM_PER_M
+
+    for px in range(maze.width + 1):
+        for py in range(maze.height + 1):
+            x, y = px * c + off(build.post_offset_mm), py * c + off(build.post_offset_mm)
+            side = t + off(build.wall_thickness_mm)
+            height = h + off(build.wall_height_mm)
+            _wall_box(body, f"post_{px}_{py}", [x, y, height / 2],
+                      [side / 2, side / 2, height / 2], "maze_post")
+    for axis, lines in (("h", maze.horizontal), ("v", maze.vertical)):
+        for line, walls in enumerate(lines):
+            for i, wall in enumerate(walls):
+                draws = [off(b) for b in (build.wall_offset_mm, build.wall_thickness_mm,
+                                          build.wall_height_mm)]
+                gaps = [build.gap_mm / MM_PER_M * float(rng.random()) for _ in range(2)]
+                angle = math.radians(within(build.wall_angle_deg))
+                if not wall:
+                    continue
+                sideways, thickness, height = draws[0], t + draws[1], h + draws[2]
+                length = c - t - sum(gaps)
+                along = (i + 0.5) * c + (gaps[0] - gaps[1]) / 2
+                if axis == "h":
+                    pos, size = [along, line * c + sideways], [length / 2, thickness / 2]
+                else:
+                    pos, size = [line * c + sideways, along], [thickness / 2, length / 2]
+                _wall_box(body, f"wall_{axis}{line}_{i}", [*pos, height / 2],
+                          [*size, height / 2], "maze_wall", angle)
 
 
 def start_heading(maze: Maze) -> float:
@@ -241,14 +414,15 @@ def start_heading(maze: Maze) -> float:
     return math.pi / 2
 
 
-def build(maze: Maze, scale: MazeScale | None = None, *, rangefinders: bool = True) -> World:
+def build(maze: Maze, scale: MazeScale | None = None, *, rangefinders: bool = True,
+          build: MazeBuild | None = None, seed: int = 0) -> World:
     """Compile the world for ``maze``.
 
     ``rangefinders=False`` leaves out the ToF ``rangefinder`` sensors, which MuJoCo
     would cast at every physics step: the simulator casts the same rays itself,
     only when a part takes a new reading (every 20 to 33 ms).
     """
-    spec, scale = build_spec(maze, scale)
+    spec, scale, reflectance, grip = build_spec(maze, scale, build, seed)
     if not rangefinders:
         for sensor in list(spec.sensors):
             if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER:
@@ -256,4 +430,5 @@ def build(maze: Maze, scale: MazeScale | None = None, *, rangefinders: bool = Tr
     model = spec.compile()
     x, y = cell_centre(maze.start, scale)
     return World(spec=spec, model=model, maze=maze, scale=scale,
-                 start_pose=(x, y, start_heading(maze)))
+                 start_pose=(x, y, start_heading(maze)), reflectance=reflectance,
+                 floor_grip=grip)

@@ -4,8 +4,10 @@
   rangings, readings without latency.
 - ``contest``: the parts and the maze as a contest shows them: the ToF parts' 25-degree
   cone, range-status failures that grow with distance and incidence, occasional
-  crosstalk and lost rangings, and the ranging window's latency. The figures and
-  their sources are in models/README.md ("The contest world").
+  crosstalk and lost rangings, and the ranging window's latency; a maze built to a
+  workshop's tolerances (walls and posts off their lines, gaps, floor panels of
+  uneven height and grip, walls not all equally white). The figures and their
+  sources are in models/README.md ("The contest world").
 
 A config file's own values apply on top of the world's.
 """
@@ -22,6 +24,16 @@ WORLDS: dict[str, dict[str, dict]] = {
             "crosstalk_probability": 0.002,
             "dropout_probability": 0.005,
             "latency": True,
+        }, "maze": {
+            "wall_offset_mm": 1.0,
+            "wall_angle_deg": 0.5,
+            "post_offset_mm": 1.0,
+            "wall_thickness_mm": 0.5,
+            "wall_height_mm": 1.0,
+            "gap_mm": 1.0,
+            "floor_step_mm": 0.5,
+            "floor_friction_spread": 0.2,
+            "reflectance_spread": 0.3,
         }},
     },
 }
