@@ -24,7 +24,7 @@ from controllers.config import check_ranges
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .maze import Maze
-from .world import TOF_SENSORS, TOUCH_SENSOR, WALL_GROUP, MazeBuild, MazeScale, World, build
+from .world import TOF_SENSORS, WALL_GROUP, MazeBuild, MazeScale, World, build
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,8 +68,6 @@ CONE_CENTRE_SHARE = 1 - math.exp(-0.5)
 to 1/e^2 at the cone's edge carries this within half the cone's angle."""
 CONE_RAY_SHARES = np.array([CONE_CENTRE_SHARE] + [(1 - CONE_CENTRE_SHARE) / 4] * 4)
 """Of the axis ray and the four at the cone's edge."""
-RAY_CUTOFF_M = 10.0
-"""Far beyond any maze: a ray that meets nothing within it meets nothing."""
 
 REQUIRED_TOF_SENSORS = ("front", "left", "right")
 """The sensors the firmware's wall sensing reads."""
@@ -263,7 +261,8 @@ class Simulator:
         self._mouse_body = model.body("mouse").id
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
         self._root_dof = int(model.joint("mouse_root").dofadr[0])
-        self._touch_adr = int(model.sensor(TOUCH_SENSOR).adr[0])
+        self._is_wall = model.geom_group == WALL_GROUP
+        """Of each geom: a wall or a post, which the mouse touches."""
         self._ray_groups = np.zeros(6, dtype=np.uint8)
         self._ray_groups[WALL_GROUP] = 1
 
@@ -279,9 +278,8 @@ class Simulator:
         self._tof_window = [math.inf] * len(self.tof_names)
         """Each part's distance at the start of its ranging window (with latency)."""
         self._cone = self._cone_directions(config.tof.rays)
-        self._ray_geoms = np.zeros(len(self._cone), dtype=np.int32)
-        self._ray_dists = np.zeros(len(self._cone))
-        self._ray_normals = np.zeros(3 * len(self._cone))
+        self._ray_geom = np.zeros(1, dtype=np.int32)
+        self._ray_normal = np.zeros(3)
         self._reflectance = np.ones(model.ngeom)
         """Of each geom the rays can meet: white walls are 1."""
         for name, value in world.reflectance.items():
@@ -362,7 +360,8 @@ class Simulator:
     def _count_touch(self) -> None:
         # Sampled once per control period: a touch is a contact episode, and
         # episodes last far longer than one period.
-        touching = self.data.sensordata[self._touch_adr] > 0
+        contacts = self.data.ncon
+        touching = contacts and self._is_wall[self.data.contact.geom[:contacts]].any()
         if touching:
             if self.time_s - self._last_touch_s > self.TOUCH_GAP_S:
                 self.touches += 1
@@ -394,25 +393,31 @@ class Simulator:
         site = self._tof_sites[index]
         origin = self.data.site_xpos[site]
         directions = self._cone @ self.data.site_xmat[site].reshape(3, 3).T
-        rays = len(directions)
-        geoms = self._ray_geoms[:rays]
-        dists = self._ray_dists[:rays]
-        normals = self._ray_normals[:3 * rays]
-        mujoco.mj_multiRay(self.model, self.data, origin, directions.ravel(),
-                           self._ray_groups, 1, self._mouse_body, geoms, dists, normals,
-                           rays, RAY_CUTOFF_M)
-        hit = dists >= 0
+        geom, normal = self._ray_geom, self._ray_normal
+        dists, cosines, reflectance = [], [], []
+        # one mj_ray per ray: mj_multiRay costs tens of times more on a maze's geoms
+        for direction in directions:
+            dist = mujoco.mj_ray(self.model, self.data, origin, direction,
+                                 self._ray_groups, 1, self._mouse_body, geom, normal)
+            if dist >= 0:
+                dists.append(dist)
+                cosines.append(abs(float(direction @ normal)))
+                reflectance.append(self._reflectance[geom[0]])
+            else:
+                dists.append(math.inf)
+                cosines.append(0.0)
+                reflectance.append(0.0)
+        if len(directions) == 1:
+            distance = dists[0]
+            return distance, cosines[0] or 1.0, reflectance[0] / distance**2
+        d = np.array(dists)
+        hit = np.isfinite(d)
         if not hit.any():
             return math.inf, 1.0, 0.0
-        cosines = np.abs(np.einsum("ij,ij->i", directions, normals.reshape(rays, 3)))
-        reflectance = self._reflectance[geoms[hit]]
-        if rays == 1:
-            distance = float(dists[0])
-            return distance, float(cosines[0]), float(reflectance[0]) / distance**2
-        d = dists[hit]
-        signals = CONE_RAY_SHARES[hit] * reflectance * cosines[hit] / d**2
+        d, cos = d[hit], np.array(cosines)[hit]
+        signals = CONE_RAY_SHARES[hit] * np.array(reflectance)[hit] * cos / d**2
         total = float(signals.sum())
-        return (float(signals @ d) / total, float(signals @ cosines[hit]) / total, total)
+        return float(signals @ d) / total, float(signals @ cos) / total, total
 
     def _update_tof(self, force: bool = False) -> None:
         now = self.data.time

@@ -124,9 +124,6 @@ FLOOR_CONTACT = 1
 """Collision bit of the floor: the mouse's tyres and skids (models/mouse.xml)."""
 WALL_CONTACT = 2
 """Collision bit of walls and posts: the mouse's chassis and wheel rims."""
-MAZE_BODY = "maze"
-"""The body that holds every wall and post (the floor is the world's)."""
-TOUCH_SENSOR = "wall_contacts"
 TOF_SENSORS = ("front", "left", "right", "front_left", "front_right")
 
 
@@ -248,7 +245,7 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     spec.worldbody.add_light(name="sun", pos=[maze.width * c / 2, maze.height * c / 2, 3],
                              dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     grip = _add_floor(spec, maze, scale, build, _stream(seed, 1))
-    body = spec.worldbody.add_body(name=MAZE_BODY)
+    body = spec.worldbody  # static geoms of the world body cost MuJoCo least per step
     if build.exact:
         _add_exact_walls(body, maze, scale)
     else:
@@ -256,14 +253,11 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     reflectance = {}
     if build.reflectance_spread:
         rng = _stream(seed, 3)
-        for geom in body.geoms:  # in the order added: the same draws for the same maze
+        for geom in spec.geoms:  # in a fixed order: the same draws for the same maze
+            if geom.group != WALL_GROUP:
+                continue
             reflectance[geom.name] = 1 - build.reflectance_spread * float(rng.random())
 
-    # Contacts between the mouse and the walls or posts: the touch count's source.
-    spec.add_sensor(name=TOUCH_SENSOR, type=mujoco.mjtSensor.mjSENS_CONTACT,
-                    objtype=mujoco.mjtObj.mjOBJ_XBODY, objname="mouse",
-                    reftype=mujoco.mjtObj.mjOBJ_BODY, refname=MAZE_BODY,
-                    intprm=[1, 1, 1])  # data="found", reduce="mindist", num=1
     x, y = cell_centre(maze.start, scale)
     yaw = start_heading(maze)
     mouse = spec.body("mouse")
