@@ -11,6 +11,8 @@ with its unit and where it comes from.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field, fields
 
 from .hal import PWM_MAX
@@ -39,6 +41,14 @@ to face the corridor on average, and the encoder heading is nudged towards it.""
 POST_CLEARANCE_CELLS = 0.15
 """A side ranging counts for the lateral offset only this far (in cells) from a cell
 boundary: nearer, the 25-degree beams catch the edge of a post."""
+
+TOF_HALF_CONE_RAD = math.radians(12.5)
+"""Half the ToF parts' field of view (VL53L0X and VL6180X datasheets: 25 degrees). The
+part reports the light-weighted distance of all its cone meets: a cone's edge on a side
+wall reads shorter than the wall ahead."""
+UNKNOWN_LATERAL_CELLS = 0.1
+"""How far off the centre line (in cells) the mouse is taken to be when the offset is
+not known."""
 
 TOF_HOLD_S = 0.035
 """A ToF part holds its last ranging for up to its timing budget (VL53L0X 33 ms,

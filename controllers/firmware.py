@@ -184,7 +184,7 @@ class MouseFirmware:
                 self.sensing.restart_votes()
                 self._passing = None
             self.sensing.sample(readings, travelled, straight.next_sense_m, odo.t,
-                                odo.heading_error())
+                                odo.heading_error(), odo.lateral.offset_m)
             self._check_passed_walls()
         if travelled < straight.next_sense_m:
             return

@@ -7,6 +7,12 @@ is fresh (the parts update every 20 to 33 ms and hold their value in between)
 and close enough to place a stop, and whether the side beams are clear of the
 posts. Every threshold follows from the maze's and the mouse's geometry.
 
+A reading of no wall is believed only once it has lasted a ranging period and a
+half (:data:`TOF_HOLD_S`): two rangings in a row. A lost ranging reads out of range,
+as an opening does, for one ranging period; until an opening is confirmed the side
+(or the front, read standing at a centre) keeps what it was last confirmed to be, and
+the periods of an unconfirmed opening are not counted as votes.
+
 A cell's walls are decided from every control period's readings on the way in,
 not from one: :meth:`WallSensing.sample` counts, period by period, whether the
 side sensors (inside the cell, clear of its posts) and the front sensor (its
@@ -28,10 +34,13 @@ from .config import (
     NO_READING_MM,
     POST_CLEARANCE_CELLS,
     SIDE_WALL_SHARE,
+    TOF_HALF_CONE_RAD,
     TOF_HOLD_S,
+    UNKNOWN_LATERAL_CELLS,
     FirmwareConfig,
 )
 from .hal import Readings
+from .odometry import MS_PER_S
 
 FRONT, RIGHT, LEFT = 0, 1, 3
 """The sensors' directions as quarter turns clockwise from the heading."""
@@ -107,25 +116,56 @@ class WallSensing:
         """Of the side walls of the cell ahead, since the side sensors entered it."""
         self._zone_t: float | None = None
         """When the side sensors entered the cell ahead (clear of its posts)."""
-        self.front_seen: list[float] = []
+        self.front_seen: list[tuple[float, bool]] = []
         """Where along the straight each period's front reading put the wall ahead (m),
-        since the last sense point."""
+        since the last sense point, and whether the reading was beyond
+        :meth:`front_clear_mm` (the wall is at least that far)."""
+        self.half_passage_mm = half_passage_mm
         self.passed: PassedCell | None = None
         """The side votes of the cell entered last, as it is passed."""
+        self.confirmed: dict[int, bool | None] = {FRONT: None, LEFT: None, RIGHT: None}
+        """Of each sensor, whether it sees a wall (the front: of the cell it stands at the
+        centre of), as last confirmed: a wall at once, an opening after two rangings in
+        a row; None before the first reading."""
+        self._open_since: dict[int, float | None] = {FRONT: None, LEFT: None, RIGHT: None}
+        self._seen_now: dict[int, bool | None] = {FRONT: None, LEFT: None, RIGHT: None}
+        """Of each sensor, this period's reading as a vote: None while it is an opening
+        not yet confirmed."""
 
     def update(self, readings: Readings) -> None:
-        front = readings.tof_mm.get("front")
+        tof = readings.tof_mm
+        front = tof.get("front")
         self.front_fresh = front != self._last_front
         self._last_front = front
+        t = readings.t_ms / MS_PER_S
+        centre_limit = self.front_at_centre_mm + self.cell_m * (MM_PER_M / 2)
+        for sensor, name, limit in ((FRONT, "front", centre_limit),
+                                    (LEFT, "left", self.side_wall_mm),
+                                    (RIGHT, "right", self.side_wall_mm)):
+            reading = tof.get(name)
+            if reading is None:
+                continue
+            if reading < limit:
+                self._open_since[sensor] = None
+                self.confirmed[sensor] = self._seen_now[sensor] = True
+                continue
+            since = self._open_since[sensor]
+            if since is None:
+                since = self._open_since[sensor] = t
+            if t - since >= TOF_HOLD_S or self.confirmed[sensor] is None:
+                self.confirmed[sensor] = self._seen_now[sensor] = False
+            else:
+                self._seen_now[sensor] = None
 
     def sample(self, readings: Readings, travelled: float, next_sense_m: float,
-               t: float, heading_error: float = 0.0) -> None:
+               t: float, heading_error: float = 0.0, lateral_m: float | None = None) -> None:
         """Count this period's readings (time ``t``) towards the walls of the cell whose
         sense point is ``next_sense_m`` along the straight (driving, ``travelled`` along
         it), and towards the side walls of the cell passed last.
 
         The side beams count only clear of the posts; a mouse ``heading_error`` radians
-        off the straight's line casts them askew, onto a post further along."""
+        off the straight's line casts them askew, onto a post further along, and its
+        front beam onto a side wall (``lateral_m``: its offset, + left, if known)."""
         tof = readings.tof_mm
         clear = (POST_CLEARANCE_CELLS * self.cell_m
                  + self.side_wall_mm / MM_PER_M * abs(math.tan(heading_error)))
@@ -144,39 +184,68 @@ class WallSensing:
                 passed.done = True
         front = tof.get("front")
         if front is not None:  # where the wall is along the straight (out of range: far)
-            self.front_seen.append(travelled + front / MM_PER_M)
+            self.front_seen.append((travelled + front / MM_PER_M,
+                                    front > self.front_clear_mm(heading_error, lateral_m)))
+
+    def front_clear_mm(self, heading_error: float, lateral_m: float | None) -> float:
+        """How far the front cone is clear of the side walls: the nearer of the
+        distances at which its edges meet a side wall, for a mouse ``heading_error``
+        radians (anticlockwise) off the corridor and ``lateral_m`` off its centre line
+        (+ left; None: unknown). A reading beyond it may be of a side wall, so it says
+        only that the wall ahead is at least that far."""
+        if lateral_m is None:
+            off_mm = UNKNOWN_LATERAL_CELLS * self.cell_m * MM_PER_M
+            offsets = (off_mm, -off_mm)
+        else:
+            offsets = (lateral_m * MM_PER_M,)
+        clear = math.inf
+        for off_mm in offsets:
+            left = heading_error + TOF_HALF_CONE_RAD  # the edge ray towards the left wall
+            right = TOF_HALF_CONE_RAD - heading_error
+            if left > 0:
+                clear = min(clear, (self.half_passage_mm - off_mm) / math.sin(left))
+            if right > 0:
+                clear = min(clear, (self.half_passage_mm + off_mm) / math.sin(right))
+        return clear
 
     def _vote_sides(self, tof: dict, votes: dict) -> None:
         for side, name in ((LEFT, "left"), (RIGHT, "right")):
-            if name in tof:
-                votes[side].add(tof[name] < self.side_wall_mm)
+            seen = self._seen_now[side]
+            if name in tof and seen is not None:
+                votes[side].add(seen)
 
     def cell_walls(self, readings: Readings, at_centre: bool,
                    sense_m: float | None = None) -> list[tuple[int, bool, int]]:
         """The walls the sensors see around this cell, as (quarter turns clockwise from
         the heading, present, control periods of evidence), for the sensors there are.
-        ``at_centre``: read standing at the centre, from this period's readings (one
-        period of evidence); else at the sense point, just inside the cell, ``sense_m``
-        along the straight, by the votes since the last one (this period's readings
-        where there are none)."""
+        ``at_centre``: read standing at the centre, as last confirmed (one period of
+        evidence); else at the sense point, just inside the cell, ``sense_m`` along the
+        straight, by the votes since the last one (as last confirmed where there are
+        none)."""
         tof = readings.tof_mm
-        front_limit = (self.front_at_centre_mm + self.cell_m * (MM_PER_M / 2) if at_centre
-                       else self.front_wall_mm)
         walls = []
         if "front" in tof:
             votes = Votes()
-            if not at_centre:
-                limit_m = sense_m + front_limit / MM_PER_M
-                for where in self.front_seen:
-                    votes.add(where < limit_m)
-            walls.append(self._decided(votes, FRONT_WALL_SHARE, FRONT,
-                                       tof["front"] < front_limit))
+            if at_centre:
+                now = self._confirmed_or(FRONT, tof["front"] < self.front_at_centre_mm
+                                         + self.cell_m * (MM_PER_M / 2))
+            else:
+                limit_m = sense_m + self.front_wall_mm / MM_PER_M
+                for where, at_least in self.front_seen:
+                    if not (at_least and where < limit_m):  # else it may be a side wall
+                        votes.add(where < limit_m)
+                now = tof["front"] < self.front_wall_mm
+            walls.append(self._decided(votes, FRONT_WALL_SHARE, FRONT, now))
         for side, name in ((LEFT, "left"), (RIGHT, "right")):
             if name in tof:
                 votes = Votes() if at_centre else self.side_votes[side]
-                walls.append(self._decided(votes, SIDE_WALL_SHARE, side,
-                                           tof[name] < self.side_wall_mm))
+                walls.append(self._decided(votes, SIDE_WALL_SHARE, side, self._confirmed_or(
+                    side, tof[name] < self.side_wall_mm)))
         return walls
+
+    def _confirmed_or(self, sensor: int, now: bool) -> bool:
+        confirmed = self.confirmed[sensor]
+        return now if confirmed is None else confirmed
 
     @staticmethod
     def _decided(votes: Votes, share: float, turn: int, now: bool) -> tuple[int, bool, int]:

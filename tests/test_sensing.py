@@ -51,9 +51,11 @@ def drive_in(s, side_mm, front_mm, until_m=SENSE_M):
     search speed; ``side_mm(t)`` and ``front_mm(t)`` give the readings at time t."""
     t, travelled = 0.0, 0.0
     while travelled < until_m:
-        s.sample(Readings(t_ms=round(t * 1000), encoders=(0, 0),
-                          tof_mm={"front": front_mm(t, travelled), "left": side_mm(t),
-                                  "right": side_mm(t)}), travelled, SENSE_M, t)
+        readings = Readings(t_ms=round(t * 1000), encoders=(0, 0),
+                            tof_mm={"front": front_mm(t, travelled), "left": side_mm(t),
+                                    "right": side_mm(t)})
+        s.update(readings)  # as the firmware does, each period before it samples
+        s.sample(readings, travelled, SENSE_M, t)
         t += PERIOD_S
         travelled += SPEED_MPS * PERIOD_S
     return t
@@ -138,3 +140,26 @@ def test_side_rangings_count_only_clear_of_the_posts():
     at = [boundary - sensor_x + d for d in (0.0, 0.02, 0.09, 0.16, 0.179)]
     assert [s.clear_of_posts(travelled, 0.4) for travelled in at] == [
         False, False, True, False, False]
+
+
+def _stand(s, tof, from_ms, to_ms):
+    for t_ms in range(from_ms, to_ms, 2):
+        last = Readings(t_ms=t_ms, tof_mm=tof, encoders=(0, 0))
+        s.update(last)
+    return last
+
+
+def test_standing_at_a_centre_a_lost_ranging_is_not_an_opening():
+    s = WallSensing(FirmwareConfig())
+    _stand(s, {"front": 24, "left": 56, "right": 56}, 0, 100)  # walls on three sides
+    lost = _stand(s, {"front": 8190, "left": 255, "right": 56}, 100, 102)
+    assert walls(s, lost, at_centre=True) == {FRONT: True, LEFT: True, RIGHT: True}
+    # out of range for 34 ms (a VL6180X ranges every 25 ms): not yet two rangings
+    lost = _stand(s, {"front": 8190, "left": 255, "right": 56}, 102, 136)
+    assert walls(s, lost, at_centre=True) == {FRONT: True, LEFT: True, RIGHT: True}
+    # for 35 ms: two rangings in a row, an opening
+    opened = _stand(s, {"front": 8190, "left": 255, "right": 56}, 136, 138)
+    assert walls(s, opened, at_centre=True) == {FRONT: False, LEFT: False, RIGHT: True}
+    # a wall is believed at once
+    back = _stand(s, {"front": 24, "left": 56, "right": 56}, 138, 140)
+    assert walls(s, back, at_centre=True) == {FRONT: True, LEFT: True, RIGHT: True}
