@@ -36,13 +36,19 @@ class MazeScale:
     """Wall and post height (m)."""
     mouse_scale: float
     """Length factor applied to models/mouse.xml (1 for the classic mouse)."""
+    side_sensors_ahead_m: float | None = None
+    """How far ahead of the axle the side ToF sensors sit; None: where models/mouse.xml
+    puts them, scaled."""
 
 
 CLASSIC = MazeScale(name="classic", cell=0.180, wall_thickness=0.012, wall_height=0.050,
                     mouse_scale=1.0)
-# A half-size mouse: the classic one at half the length (8 mm wheels, 37 mm track).
+# A half-size mouse: the classic one at half the length (8 mm wheels, 37 mm track), its
+# side sensors moved to the front corners of its board: scaled, they would sit 17 mm
+# ahead of the axle, and a cell's side walls would be seen for only 16 mm (one VL6180X
+# ranging) between the posts and the point where the next move is decided.
 HALF_SIZE = MazeScale(name="halfsize", cell=0.090, wall_thickness=0.006, wall_height=0.025,
-                      mouse_scale=0.5)
+                      mouse_scale=0.5, side_sensors_ahead_m=0.027)
 SCALES = {s.name: s for s in (CLASSIC, HALF_SIZE)}
 
 
@@ -237,6 +243,10 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     spec = mujoco.MjSpec.from_file(str(MOUSE_XML))
     spec.modelname = f"mousesim {maze.name or 'maze'} {maze.width}x{maze.height}"
     scale_mouse(spec, scale.mouse_scale)
+    if scale.side_sensors_ahead_m is not None:
+        for side in ("left", "right"):
+            site = spec.site(f"tof_{side}")
+            site.pos = [scale.side_sensors_ahead_m, site.pos[1], site.pos[2]]
     c, t = scale.cell, scale.wall_thickness
 
     spec.add_material(name="maze_floor", rgba=[0.1, 0.1, 0.1, 1])
