@@ -26,7 +26,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import OUT, SHARED, generated, machine, solvable, write_section  # noqa: E402
+from _common import BENCHMARKS, OUT, SHARED, generated, machine, solvable, write_section  # noqa: E402
 
 from mousesim import batch  # noqa: E402
 from mousesim.batch import pct  # noqa: E402
@@ -125,8 +125,26 @@ def main() -> None:
                f"| {failure_reasons(reports)} | {(time.perf_counter() - start) / 60:.1f} |")
         lines.append(row)
         print(row, file=sys.stderr)
+    if args.only:  # the other settings' rows stay as they were measured
+        lines = _merged(lines, args.sample)
     write_section(f"robustness-{args.sample}", "\n".join(lines))
     print("\n".join(lines))
+
+
+def _merged(lines: list[str], sample_name: str) -> list[str]:
+    """``lines`` (a section's header and new rows) with the rows of the settings not run
+    now kept from BENCHMARKS.md, in the order of SETTINGS."""
+    text = BENCHMARKS.read_text() if BENCHMARKS.exists() else ""
+    start, end = f"<!-- robustness-{sample_name} -->", f"<!-- /robustness-{sample_name} -->"
+    old = text.split(start)[1].split(end)[0] if start in text and end in text else ""
+    rows = {}
+    for line in (*old.splitlines(), *lines):
+        name = line.split("|")[1].strip() if line.startswith("| ") else None
+        if name in SETTINGS:
+            rows[name] = line
+    header = [line for line in lines if not (line.startswith("| ")
+                                              and line.split("|")[1].strip() in SETTINGS)]
+    return header + [rows[name] for name in SETTINGS if name in rows]
 
 
 if __name__ == "__main__":
