@@ -159,6 +159,10 @@ class Geometry:
     wheel_radius_m: float = 0.016
     """Rolling radius as calibrated on a measured straight (a loaded tyre rolls a
     little smaller than it measures)."""
+    wheel_radius_ratio: float = 1.0
+    """The right wheel's rolling radius over the left's, as calibrated: drive a long
+    straight with equal counts on both wheels and measure how far it curves. The
+    encoders cannot tell two wheels of different size apart."""
     track_m: float = 0.074
     counts_per_wheel_rev: float = 240.0
     front_sensor_x_m: float = 0.060

@@ -31,7 +31,11 @@ class Odometry:
         """Counts per wheel for a radian of body rotation in place."""
         self.t = 0.0
         """Seconds since power-on, as of the last readings."""
+        ratio = geometry.wheel_radius_ratio
+        self._count_scale = (2 / (1 + ratio), 2 * ratio / (1 + ratio))
+        """Each wheel's counts in counts of a wheel of the mean radius."""
         self.encoders = (0, 0)
+        """Each wheel's counts since power-on, as counts of a wheel of the mean radius."""
         self.theta = 0.0
         """Heading (rad, anticlockwise) since the start, integrated from the encoders."""
         self.heading = geometry.start_heading
@@ -44,7 +48,11 @@ class Odometry:
     def update(self, readings: Readings) -> None:
         """New readings: the time, and the counts, whose difference turns the mouse."""
         self.t = readings.t_ms / MS_PER_S
-        encoders = readings.encoders
+        left_scale, right_scale = self._count_scale
+        if left_scale == right_scale:  # wheels of one size (the common case): counts as read
+            encoders = readings.encoders
+        else:
+            encoders = (readings.encoders[0] * left_scale, readings.encoders[1] * right_scale)
         d_left = encoders[0] - self.encoders[0]
         d_right = encoders[1] - self.encoders[1]
         self.theta = self.theta + (d_right - d_left) / 2 / self.counts_per_rad

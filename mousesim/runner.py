@@ -123,6 +123,7 @@ def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> G
         cell_m=sim.scale.cell,
         wall_thickness_m=sim.scale.wall_thickness,
         wheel_radius_m=sim.wheel_radius * ROLLING_RADIUS_FACTOR.get(sim.scale.name, 1.0),
+        wheel_radius_ratio=sim.calibrated_wheel_ratio,
         track_m=sim.track, counts_per_wheel_rev=sim.counts_per_wheel_rev,
         front_sensor_x_m=float(front[0]), side_sensor_x_m=float(side[0]),
         side_sensor_y_m=float(side[1]),

@@ -79,6 +79,18 @@ CONTROL_PERIOD_RANGE_S = (1e-4, 0.05)
 BATTERY_RANGE_V = (1.0, 30.0)
 TYRE_FRICTION_RANGE = (0.05, 5.0)
 MOTOR_FACTOR_RANGE = (0.5, 1.5)
+MAX_SUPPLY_RESISTANCE_OHM = 10.0
+WINDING_RESISTANCE_RANGE_OHM = (0.5, 1000.0)
+MAX_WHEEL_RADIUS_SPREAD = 0.05
+MAX_DRAG_SPREAD = 0.9
+MAX_BACKLASH_DEG = 10.0
+WHEEL_CALIBRATION_ERROR = 0.0002
+"""How well a builder measures the wheels' size ratio: a 2 m straight driven on equal
+counts curves by 0.5 mm per 0.01% of difference, and a ruler reads the drift to a few
+millimetres."""
+DRIVETRAIN_STREAM = 0x64726976
+"""Seeds the drivetrain's draws apart from the motors' and the sensors': setting a
+spread leaves every other draw as it was."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -159,6 +171,21 @@ class SimConfig:
     motor_factors: tuple[float, float] | None = None
     """The left and right motors' drive factors, forced (e.g. [1.04, 0.96]) instead of
     drawn from motor_mismatch: to test a known mismatch."""
+    battery_resistance_ohm: float = 0.0
+    """Internal resistance of the battery and its wiring, shared by both motors: the
+    voltage sags by it times the current drawn (0 = a stiff supply)."""
+    winding_resistance_ohm: float = 16.7
+    """The motors' winding resistance, which sets the current they draw (an N20 6 V
+    class motor stalls at 0.36 A). The model's torque line is its effective resistance,
+    this over the gearbox's efficiency (models/mouse.xml)."""
+    wheel_radius_spread: float = 0.0
+    """Each tyre's radius as a factor within 1 -/+ this: a pair differs by up to twice it."""
+    gearbox_drag_spread: float = 0.0
+    """Each gearbox's drag (and so each motor's PWM dead band) as a factor within
+    1 -/+ this."""
+    backlash_deg: float = 0.0
+    """Play in each gearbox, at the wheel: the motor shaft (and its encoder) turns this
+    far before the wheel follows when the drive reverses."""
     encoder_counts_per_rev: int = 12
     """Encoder counts per motor-shaft revolution (quadrature edges)."""
     tyre_friction: float = 1.5
@@ -174,6 +201,11 @@ class SimConfig:
                             "control_period_s": CONTROL_PERIOD_RANGE_S,
                             "battery_voltage": BATTERY_RANGE_V,
                             "tyre_friction": TYRE_FRICTION_RANGE,
+                            "battery_resistance_ohm": (0.0, MAX_SUPPLY_RESISTANCE_OHM),
+                            "winding_resistance_ohm": WINDING_RESISTANCE_RANGE_OHM,
+                            "wheel_radius_spread": (0.0, MAX_WHEEL_RADIUS_SPREAD),
+                            "gearbox_drag_spread": (0.0, MAX_DRAG_SPREAD),
+                            "backlash_deg": (0.0, MAX_BACKLASH_DEG),
                             "encoder_counts_per_rev": (1, 100_000)})
         ratio = self.control_period_s / self.physics_period_s
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -252,11 +284,21 @@ class Simulator:
         self.motor_factors = config.motor_factors or drawn  # drawn either way: same streams
         for side in ("left", "right"):
             model.geom(f"wheel_{side}_tyre").friction[0] = config.tyre_friction
+        self._draw_drivetrain(config, seed)
         for panel, grip in world.floor_grip.items():  # a panel's own friction on the tyres
             model.geom(panel).friction[0] = config.tyre_friction * grip
         # the motor driver: battery voltage times duty, times each motor's factor
         self._volts_per_pwm = tuple(config.battery_voltage * f / PWM_MAX
                                     for f in self.motor_factors)
+        self.supply_v = config.battery_voltage
+        """The battery's voltage under the last period's load (V)."""
+        self.motor_currents = (0.0, 0.0)
+        """Each motor's winding current over the last period (A)."""
+        k = float(model.actuator_gainprm[self._actuators[0], 1])
+        self._emf_v_per_rad_s = k * self.gear
+        """Back-EMF at the motor per rad/s of the wheel."""
+        self._drive_sign = [0, 0]
+        """Which way each gearbox last drove (for the backlash): -1, 0 or 1."""
 
         self._mouse_body = model.body("mouse").id
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
@@ -309,18 +351,69 @@ class Simulator:
 
     # -- stepping ------------------------------------------------------------
 
+    def _draw_drivetrain(self, config: SimConfig, seed: int) -> None:
+        """Each wheel's radius and each gearbox's drag, off by their own draws."""
+        model = self.model
+        rng = np.random.default_rng([seed, DRIVETRAIN_STREAM])
+        radii = []
+        for side in ("left", "right"):
+            radius, drag = (1 + spread * (2 * float(rng.random()) - 1) for spread in (
+                config.wheel_radius_spread, config.gearbox_drag_spread))
+            if config.wheel_radius_spread:
+                for part in ("tyre", "rim"):
+                    geom = model.geom(f"wheel_{side}_{part}")
+                    geom.size[0] *= radius
+                    # the bounds MuJoCo's collision culling compiled for the old size
+                    model.geom_rbound[geom.id] = (geom.size[0] if part == "tyre"
+                                                  else math.hypot(*geom.size[:2]))
+                    model.geom_aabb[geom.id][3:] = [geom.size[0], geom.size[0], geom.size[0]]
+                    if part == "rim":
+                        model.geom_aabb[geom.id][5] = geom.size[1]
+            model.dof_frictionloss[model.joint(f"wheel_{side}").dofadr[0]] *= drag
+            radii.append(radius)
+        self._backlash_rad = math.radians(config.backlash_deg)
+        calibration = (1 + WHEEL_CALIBRATION_ERROR * (2 * float(rng.random()) - 1)
+                       if config.wheel_radius_spread else 1.0)
+        self.calibrated_wheel_ratio = radii[1] / radii[0] * calibration
+        """The right wheel's radius over the left's as the builder measured it."""
+
     def step(self, command: Command) -> Readings:
         """Apply ``command`` for one control period; return the readings at its end."""
         self.command = command
         scale, ctrl, (left, right) = self._volts_per_pwm, self.data.ctrl, self._actuators
-        ctrl[left] = scale[0] * command.pwm_left
-        ctrl[right] = scale[1] * command.pwm_right
+        pwm = (command.pwm_left, command.pwm_right)
+        for i in (0, 1):  # the play is taken up the way the motor now drives
+            if pwm[i]:
+                self._drive_sign[i] = 1 if pwm[i] > 0 else -1
+        sag = self._supply(pwm)
+        ctrl[left] = sag * scale[0] * pwm[0]
+        ctrl[right] = sag * scale[1] * pwm[1]
         mujoco.mj_step(self.model, self.data, self.config.steps_per_control)
         self.physics_steps += self.config.steps_per_control
         self._check_warnings()
         self._count_touch()
         self._update_tof()
         return self.readings()
+
+    def _supply(self, pwm: tuple[int, int]) -> float:
+        """The battery's voltage under this period's load, as a share of its open
+        voltage; sets :attr:`supply_v` and :attr:`motor_currents`.
+
+        Each motor sees duty u_m times the supply V and draws (u_m V - e_m) / R, e_m its
+        back-EMF; the battery gives V_oc - R_b sum(u_m I_m). Solved for V:
+        V = (V_oc + (R_b / R) sum(u_m e_m)) / (1 + (R_b / R) sum(u_m^2))."""
+        config = self.config
+        v_oc, r_b, r_w = config.battery_voltage, config.battery_resistance_ohm, (
+            config.winding_resistance_ohm)
+        qvel = self.data.qvel
+        duty = [self.motor_factors[i] * pwm[i] / PWM_MAX for i in (0, 1)]
+        emf = [self._emf_v_per_rad_s * qvel[self._wheel_dof[i]] for i in (0, 1)]
+        ratio = r_b / r_w
+        volts = (v_oc + ratio * (duty[0] * emf[0] + duty[1] * emf[1])) / (
+            1 + ratio * (duty[0] ** 2 + duty[1] ** 2))
+        self.supply_v = volts
+        self.motor_currents = tuple((duty[i] * volts - emf[i]) / r_w for i in (0, 1))
+        return volts / v_oc
 
     def readings(self) -> Readings:
         """What the firmware sees now."""
@@ -333,11 +426,14 @@ class Simulator:
         )
 
     def encoder_counts(self) -> tuple[int, int]:
-        """Quadrature counts of each wheel: the wheel angle at the encoder's resolution."""
+        """Quadrature counts of each wheel: the motor shaft's angle at the encoder's
+        resolution, which is the wheel's, ahead by half the gearbox's play in the way
+        the motor last drove."""
         per_rad = self._counts_per_rad
         q = self.data.qpos
-        return (math.floor(q[self._wheel_qpos[0]] * per_rad + 1e-9),
-                math.floor(q[self._wheel_qpos[1]] * per_rad + 1e-9))
+        play = self._backlash_rad / 2
+        return tuple(math.floor((q[self._wheel_qpos[i]] + play * self._drive_sign[i])
+                                * per_rad + 1e-9) for i in (0, 1))
 
     _BAD = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
             int(mujoco.mjtWarning.mjWARN_BADQPOS))

@@ -28,6 +28,19 @@ def test_the_count_difference_turns_the_mouse_and_the_mean_drives_it():
     assert odo.theta == pytest.approx(100 * M_PER_COUNT / 0.037)  # both moved 500
 
 
+def test_wheels_of_calibrated_unequal_size_turn_the_mouse_on_equal_counts():
+    import dataclasses
+
+    ratio = 1.008  # the right wheel 0.8% larger; the mean radius 16 mm
+    odo = Odometry(dataclasses.replace(GEO, wheel_radius_ratio=ratio))
+    odo.update(readings(10, 1000, 1000))
+    r_left = 2 * 0.016 / (1 + ratio)
+    arc_left = 1000 * 2 * math.pi * r_left / 240
+    arc_right = 1000 * 2 * math.pi * r_left * ratio / 240
+    assert odo.theta == pytest.approx((arc_right - arc_left) / 0.074)
+    assert odo.travelled((0, 0)) == pytest.approx((arc_left + arc_right) / 2)
+
+
 def test_the_cardinal_heading_is_the_nearest_turn_of_it():
     odo = Odometry(GEO)
     odo.theta = 2 * math.pi + 0.1  # a whole turn left, and a little
