@@ -6,7 +6,9 @@
   cone, range-status failures that grow with distance and incidence, occasional
   crosstalk and lost rangings, and the ranging window's latency; a maze built to a
   workshop's tolerances (walls and posts off their lines, gaps, floor panels of
-  uneven height and grip, walls not all equally white). The figures and their
+  uneven height and grip, walls not all equally white); a battery that sags under
+  load, wheels of slightly different size, gearboxes of uneven drag and some play.
+  The figures and their
   sources are in models/README.md ("The contest world").
 
 A config file's own values apply on top of the world's.
@@ -17,7 +19,12 @@ from __future__ import annotations
 WORLDS: dict[str, dict[str, dict]] = {
     "ideal": {},
     "contest": {
-        "sim": {"tof": {
+        "sim": {
+            "battery_resistance_ohm": 0.3,
+            "wheel_radius_spread": 0.004,
+            "gearbox_drag_spread": 0.2,
+            "backlash_deg": 1.0,
+            "tof": {
             "rays": 5,
             "status_fail_at_max": 0.3,
             "status_fail_grazing": 0.2,
