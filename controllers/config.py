@@ -56,6 +56,14 @@ VL6180X 25 ms): a side reading counts for a cell only this long after the sensor
 entered it, when it is surely of that cell."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
+STALL_S = 0.3
+"""Driving and the encoders have not moved STALL_COUNTS in this long: the mouse is
+pushing against a wall (a wall ahead read as open)."""
+STALL_COUNTS = 2
+BACK_OFF_PWM_ABOVE_MIN = 15
+"""Backing off a wall: this far above min_pwm, slowly."""
+BACK_OFF_MIN_CELLS = 0.05
+"""The least it backs off (in cells), blocked before the cell's centre."""
 WALL_AHEAD_MARGIN_CELLS = 0.5
 """A front ranging within this (in cells) of the distance to the end of the cell is of
 a wall there, not of the next cell's far wall a cell further on."""

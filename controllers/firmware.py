@@ -25,10 +25,14 @@ only where the readings arrive. docs/firmware.md shows the layers.
 from __future__ import annotations
 
 from .config import (
+    BACK_OFF_MIN_CELLS,
+    BACK_OFF_PWM_ABOVE_MIN,
     CHECK_MIN_PERIODS,
     FIRST_PERIOD_S,
     MM_PER_M,
     SIDE_WALL_SHARE,
+    STALL_COUNTS,
+    STALL_S,
     WALL_AHEAD_MARGIN_CELLS,
     WALL_AHEAD_RANGINGS,
     FirmwareConfig,
@@ -54,7 +58,7 @@ from .hal import (
     Readings,
     Telemetry,
 )
-from .motion import Celebration, Motion, Spin, Straight
+from .motion import BackOff, Celebration, Motion, Spin, Straight
 from .odometry import Odometry
 from .planner import ARRIVED, Planner
 from .sensing import WallSensing
@@ -85,6 +89,10 @@ class MouseFirmware:
         """Fresh front rangings in a row that put a wall at the end of this cell."""
         self.walls_corrected = 0
         """Side walls a whole pass found otherwise than believed."""
+        self.stalls = 0
+        """Times it was blocked driving, and backed off."""
+        self._stall_since: float | None = None
+        self._stall_counts = (0, 0)
         self.steering = Steering(config, self.odometry, self.sensing)
         self.motion = Motion(config, self.odometry, self.sensing, self.steering)
         self.planner = Planner(config, self.walls, self.odometry, self.motion.stats,
@@ -138,6 +146,8 @@ class MouseFirmware:
             self._track_cells(readings)
         # 3. PIDs and 4. motors, by the move under way; the FSM goes on when it ends
         left, right = self.motion.update(readings, dt)
+        if self.phase in SEARCH_PHASES:
+            self._watch_for_stall(left, right)
         if self.motion.idle:
             self._after_moves()
         # 5. OLED
@@ -232,6 +242,33 @@ class MouseFirmware:
         centre_m = boundary_m - self.config.geometry.cell_m / 2
         if straight.stop_m is None or straight.stop_m > centre_m:
             self.motion.stop_at(max(centre_m, travelled))
+
+    def _watch_for_stall(self, left: int, right: int) -> None:
+        """Driving on a straight and the encoders stand still: it is pushing against a
+        wall it read as open (or a post). Believe a wall at the end of the cell if it
+        is past the centre, and back off to the centre to decide again."""
+        straight, odo = self.motion.current, self.odometry
+        if not isinstance(straight, Straight) or min(left, right) <= self.config.min_pwm:
+            self._stall_since = None
+            return
+        counts = odo.encoders
+        moved = abs((counts[0] - self._stall_counts[0]) + (counts[1] - self._stall_counts[1]))
+        if self._stall_since is None or moved / 2 >= STALL_COUNTS:
+            self._stall_since, self._stall_counts = odo.t, counts
+            return
+        if odo.t - self._stall_since < STALL_S:
+            return
+        self._stall_since = None
+        self.stalls += 1
+        cell_m = self.config.geometry.cell_m
+        travelled = odo.travelled(straight.ref)
+        centre_m = straight.next_sense_m - self.sensing.sense_offset_m - cell_m / 2
+        if travelled > centre_m and self.walls.wall(odo.cell, odo.heading) is not True:
+            self.walls.set_wall(odo.cell, odo.heading, True)
+            self.walls_corrected += 1
+        self.motion.clear()
+        self.motion.run(BackOff(max(travelled - centre_m, BACK_OFF_MIN_CELLS * cell_m),
+                                self.config.min_pwm + BACK_OFF_PWM_ABOVE_MIN))
 
     def _check_passed_walls(self) -> None:
         """A cell passed from end to end: its side walls as the whole pass saw them

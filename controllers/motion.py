@@ -9,7 +9,9 @@ fills the queue with moves and reads back when it has run dry:
 - :class:`SmoothTurn`: a quarter turn at speed, its heading following an
   :class:`~controllers.profile.ArcProfile` of the distance driven;
 - :class:`Spin`: a turn in place to a cardinal heading; :class:`Celebration` a
-  timed spin that ends on a whole turn.
+  timed spin that ends on a whole turn;
+- :class:`BackOff`: straight back a given distance, slowly, off a wall it was
+  blocked by.
 
 A move that ends at speed hands its PWM to the next one in the same period (a
 straight to its smooth turn, a smooth turn to the straight after it); a move
@@ -300,6 +302,31 @@ class Celebration(Spin):
 
     def finish(self, m: Motion) -> None:
         pass  # not timed as a turn; back on the heading it started on
+
+
+@dataclass
+class BackOff:
+    """Straight back ``distance_m`` at ``pwm``, the wheels held to equal counts, and
+    stop."""
+
+    distance_m: float
+    pwm: int
+    ref: tuple[int, int] = (0, 0)
+    handover_pwm: int | None = field(default=None, init=False)
+
+    def start(self, m: Motion, handover_pwm: int | None) -> None:
+        self.ref = m.odometry.encoders
+        m.speed_window.clear()
+        m.odometry.lateral.offset_m = None  # it may have slewed against the wall
+
+    def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
+        odo, cfg = m.odometry, m.config
+        d_left = self.ref[0] - odo.encoders[0]
+        d_right = self.ref[1] - odo.encoders[1]
+        if (d_left + d_right) / 2 * odo.m_per_count >= self.distance_m:
+            return None if m.settled() else (0, 0)
+        balance = cfg.turn_balance_kp * (d_right - d_left)
+        return _pwm(-(self.pwm - balance)), _pwm(-(self.pwm + balance))
 
 
 class Motion:

@@ -8,9 +8,9 @@ import random
 from pathlib import Path
 
 import pytest
-from kinematic import KinematicMouse, geometry
+from kinematic import CELL, KinematicMouse, geometry
 
-from controllers.config import FirmwareConfig
+from controllers.config import STALL_S, FirmwareConfig
 from controllers.firmware import (
     CELEBRATE,
     DONE,
@@ -396,4 +396,51 @@ def test_a_front_wall_misread_as_open_is_seen_in_time_and_the_mouse_stops():
     assert len(misread) >= 3
     assert t.phase == DONE, t.message
     assert firmware.walls_corrected >= 1  # (a misread the mouse never faced again stays)
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
+class BlindAheadMouse(KinematicMouse):
+    """The kinematic mouse with a dead front sensor (always out of range) that cannot
+    drive through a wall: its nose stops where the real chassis would touch, the wheels
+    held (stalled) while it pushes on."""
+
+    NOSE_M = 0.060 + 0.006  # the chassis front and the wall's half thickness
+
+    def __init__(self, maze):
+        super().__init__(maze)
+        self.blocked_s = 0.0
+
+    def step(self, command):
+        before = (self.x, self.y, list(self.angle), list(self.w))
+        readings = super().step(command)
+        heading = round(self.yaw / (math.pi / 2)) % 4  # 0 east, 1 north, 2 west, 3 south
+        direction = (1, 0, 3, 2)[heading]  # the maze's: 0 north, 1 east, 2 south, 3 west
+        cx, cy = (math.floor(v / CELL) for v in (self.x, self.y))
+        nose = [self.x + self.NOSE_M * math.cos(self.yaw), self.y + self.NOSE_M * math.sin(self.yaw)]
+        boundary = {0: (cy + 1) * CELL, 1: (cx + 1) * CELL, 2: cy * CELL, 3: cx * CELL}[direction]
+        past = {0: nose[1] - boundary, 1: nose[0] - boundary,
+                2: boundary - nose[1], 3: boundary - nose[0]}[direction]
+        if past > 0 and self.maze.has_wall((cx, cy), direction):
+            self.x, self.y, self.angle, self.w = before[0], before[1], before[2], [0.0, 0.0]
+            self.blocked_s += self.dt
+            readings = self.readings()
+        return readings
+
+    def readings(self):
+        readings = super().readings()
+        return readings._replace(tof_mm={**readings.tof_mm, "front": 8190})
+
+
+def test_blocked_by_a_wall_it_cannot_see_the_mouse_backs_off_and_goes_on():
+    """With its front sensor dead, the mouse believes every wall ahead open and drives
+    into it: each time the stall watchdog believes the wall, backs off to the centre and
+    decides again, and the mission completes instead of pushing until the time limit."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = BlindAheadMouse(maze)
+    _, _, cells = fly(maze, firmware, mouse=mouse)
+    t = firmware.telemetry()
+    assert firmware.stalls >= 3 and mouse.blocked_s > 3 * STALL_S
+    assert t.phase == DONE, t.message
+    assert mouse.blocked_s < firmware.stalls * 2 * STALL_S  # it does not push on
     assert len(cells) - 1 == maze.shortest_path_length()
