@@ -36,6 +36,9 @@ class MazeScale:
     """Wall and post height (m)."""
     mouse_scale: float
     """Length factor applied to models/mouse.xml (1 for the classic mouse)."""
+    chassis_front_m: float | None = None
+    """How far ahead of the axle the chassis (and the front ToF on its nose) reaches;
+    None: as models/mouse.xml, scaled."""
     side_sensors_ahead_m: float | None = None
     """How far ahead of the axle the side ToF sensors sit; None: where models/mouse.xml
     puts them, scaled."""
@@ -43,12 +46,10 @@ class MazeScale:
 
 CLASSIC = MazeScale(name="classic", cell=0.180, wall_thickness=0.012, wall_height=0.050,
                     mouse_scale=1.0)
-# A half-size mouse: the classic one at half the length (8 mm wheels, 37 mm track), its
-# side sensors moved to the front corners of its board: scaled, they would sit 17 mm
-# ahead of the axle, and a cell's side walls would be seen for only 16 mm (one VL6180X
-# ranging) between the posts and the point where the next move is decided.
+# A half-size mouse: the classic one at half the length (8 mm wheels, 37 mm track), with
+# a shorter nose (models/README.md says why).
 HALF_SIZE = MazeScale(name="halfsize", cell=0.090, wall_thickness=0.006, wall_height=0.025,
-                      mouse_scale=0.5, side_sensors_ahead_m=0.027)
+                      mouse_scale=0.5, chassis_front_m=0.024)
 SCALES = {s.name: s for s in (CLASSIC, HALF_SIZE)}
 
 
@@ -243,10 +244,7 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     spec = mujoco.MjSpec.from_file(str(MOUSE_XML))
     spec.modelname = f"mousesim {maze.name or 'maze'} {maze.width}x{maze.height}"
     scale_mouse(spec, scale.mouse_scale)
-    if scale.side_sensors_ahead_m is not None:
-        for side in ("left", "right"):
-            site = spec.site(f"tof_{side}")
-            site.pos = [scale.side_sensors_ahead_m, site.pos[1], site.pos[2]]
+    _redesign(spec, scale)
     c, t = scale.cell, scale.wall_thickness
 
     spec.add_material(name="maze_floor", rgba=[0.1, 0.1, 0.1, 1])
@@ -284,6 +282,30 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     spec.stat.center = [maze.width * c / 2, maze.height * c / 2, 0]
     spec.stat.extent = max(maze.width, maze.height) * c
     return spec, scale, reflectance, grip
+
+
+DIAGONAL_INSET_M = 0.002
+"""The diagonal sensors sit this far behind the nose."""
+
+
+def _redesign(spec: mujoco.MjSpec, scale: MazeScale) -> None:
+    """The mouse's own layout at this scale, where it is not models/mouse.xml scaled."""
+    if scale.chassis_front_m is not None:
+        for name in ("chassis_collision", "pcb"):
+            geom = spec.geom(name)
+            rear = geom.pos[0] - geom.size[0]
+            geom.size = [(scale.chassis_front_m - rear) / 2, *geom.size[1:]]
+            geom.pos = [(scale.chassis_front_m + rear) / 2, *geom.pos[1:]]
+        front = spec.site("tof_front")
+        front.pos = [scale.chassis_front_m, *front.pos[1:]]
+        for side in ("left", "right"):  # the diagonals, on the nose's corners
+            site = spec.site(f"tof_front_{side}")
+            site.pos = [min(site.pos[0], scale.chassis_front_m - DIAGONAL_INSET_M),
+                        *site.pos[1:]]
+    if scale.side_sensors_ahead_m is not None:
+        for side in ("left", "right"):
+            site = spec.site(f"tof_{side}")
+            site.pos = [scale.side_sensors_ahead_m, *site.pos[1:]]
 
 
 def _stream(seed: int, part: int) -> np.random.Generator:
