@@ -56,6 +56,9 @@ VL6180X 25 ms): a side reading counts for a cell only this long after the sensor
 entered it, when it is surely of that cell."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
+DOUBTFUL_PERIODS = 2
+"""A wall decided on the way in from fewer control periods of votes than this (none
+counted: the sense point's own reading) is doubted first when there is no path."""
 STALL_S = 0.3
 """Driving and the encoders have not moved STALL_COUNTS in this long: the mouse is
 pushing against a wall (a wall ahead read as open)."""

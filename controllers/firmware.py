@@ -28,6 +28,7 @@ from .config import (
     BACK_OFF_MIN_CELLS,
     BACK_OFF_PWM_ABOVE_MIN,
     CHECK_MIN_PERIODS,
+    DOUBTFUL_PERIODS,
     FIRST_PERIOD_S,
     MM_PER_M,
     SIDE_WALL_SHARE,
@@ -63,7 +64,7 @@ from .odometry import Odometry
 from .planner import ARRIVED, Planner
 from .sensing import WallSensing
 from .steering import Steering
-from .wallmap import HEADING_NAMES, WallMap, step
+from .wallmap import HEADING_NAMES, WallMap, step, wall_key
 
 __all__ = ["CELEBRATE", "DONE", "DRIVE", "EXPLORE", "FAILED", "IDLE", "PHASES", "RACE",
            "RETURN", "ROTATE", "SPEEDRUN", "SR_DRIVING", "SR_TURNING", "WAIT",
@@ -91,6 +92,11 @@ class MouseFirmware:
         """Side walls a whole pass found otherwise than believed."""
         self.stalls = 0
         """Times it was blocked driving, and backed off."""
+        self._doubtful: dict[tuple[int, int, int], tuple[tuple[int, int], int]] = {}
+        """Walls believed on too little evidence (no votes at the sense point), by wall:
+        the first to be doubted when the floodfill finds no path."""
+        self.walls_doubted = 0
+        """Walls forgotten because without them there was no path."""
         self._stall_since: float | None = None
         self._stall_counts = (0, 0)
         self.steering = Steering(config, self.odometry, self.sensing)
@@ -310,6 +316,11 @@ class MouseFirmware:
             # a wall already seen from the other side gives way only to a longer look
             if known is None or known is present or periods >= CHECK_MIN_PERIODS:
                 self.walls.set_wall(cell, direction, present)
+                key = wall_key(cell, direction)
+                if present and periods < DOUBTFUL_PERIODS and not at_centre:
+                    self._doubtful[key] = (cell, direction)
+                elif periods >= DOUBTFUL_PERIODS or not present:
+                    self._doubtful.pop(key, None)
         if not at_centre:  # it came in from behind
             self.walls.set_wall(cell, (heading + 2) % 4, False)
         self.walls.visit(cell)
@@ -334,6 +345,15 @@ class MouseFirmware:
     def _decide_at_centre(self) -> None:
         """Stopped at a cell centre: arrive, turn, or drive on."""
         direction = self.planner.next_direction()
+        if direction is None and self._doubtful:
+            # no path with every wall believed: forget those believed on too little
+            # evidence (they are unknown again, to be looked at), and plan again
+            for cell, d in self._doubtful.values():
+                if self.walls.wall(cell, d) is True:
+                    self.walls.set_wall(cell, d, None)
+                    self.walls_doubted += 1
+            self._doubtful.clear()
+            direction = self.planner.next_direction()
         if direction is None:
             self._fail("NO PATH")
             return

@@ -58,7 +58,8 @@ class WallMap:
         row, i = self._slot(cell, d)
         return row[i]
 
-    def set_wall(self, cell: Cell, d: int, present: bool) -> None:
+    def set_wall(self, cell: Cell, d: int, present: bool | None) -> None:
+        """``present`` None: unknown again."""
         row, i = self._slot(cell, d)
         # the boundary is closed by the rules, whatever a sensor said
         if self.contains(step(cell, d)) and row[i] != present:
@@ -150,6 +151,16 @@ class WallMap:
     def visited_snapshot(self) -> frozenset[Cell]:
         """The visited cells, the same object until one is added."""
         return self._visited_snapshot
+
+
+def wall_key(cell: Cell, d: int) -> tuple[int, int, int]:
+    """One name for a wall, from either cell beside it: the cell south or west of it
+    and 0 (its north) or 1 (its east)."""
+    if d == 2:
+        return (cell[0], cell[1] - 1, 0)
+    if d == 3:
+        return (cell[0] - 1, cell[1], 1)
+    return (cell[0], cell[1], d)
 
 
 def step(cell: Cell, d: int) -> Cell:

@@ -444,3 +444,27 @@ def test_blocked_by_a_wall_it_cannot_see_the_mouse_backs_off_and_goes_on():
     assert t.phase == DONE, t.message
     assert mouse.blocked_s < firmware.stalls * 2 * STALL_S  # it does not push on
     assert len(cells) - 1 == maze.shortest_path_length()
+
+
+def test_walls_believed_on_no_evidence_are_doubted_when_there_is_no_path():
+    """The first cell entered has every wall read as there, each from the sense point's
+    own reading alone (no votes): a dead end behind a start open only ahead, so no path.
+    The firmware forgets those walls, looks again, and completes the mission."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    original = firmware.sensing.cell_walls
+    first = step(maze.start, 0)
+
+    def misreading(readings, at_centre, sense_m=None):
+        walls = original(readings, at_centre, sense_m)
+        if not at_centre and firmware.odometry.cell == first and not firmware.walls_doubted:
+            return [(turn, True, 1) for turn, _, _ in walls]
+        return walls
+
+    firmware.sensing.cell_walls = misreading
+    _, _, cells = fly(maze, firmware)
+    t = firmware.telemetry()
+    assert firmware.walls_doubted >= 1
+    assert t.phase == DONE, t.message
+    assert believed_walls_are_true(t, maze)
+    assert len(cells) - 1 == maze.shortest_path_length()
