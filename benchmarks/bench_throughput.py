@@ -7,9 +7,12 @@ Ratios are measured in one process on the same model, medians over repeats.
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import statistics
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import mujoco
@@ -20,7 +23,7 @@ from _common import machine, median_time, write_section  # noqa: E402
 from controllers.wallmap import WallMap  # noqa: E402
 from mousesim import batch, mazegen, world  # noqa: E402
 from mousesim import maze as mazes  # noqa: E402
-from mousesim.runner import Mission, MissionConfig, RunConfig  # noqa: E402
+from mousesim.runner import Mission, MissionConfig, RunConfig, load_config  # noqa: E402
 
 SHARED = Path(__file__).resolve().parent.parent.parent / "shared" / "mazes"
 
@@ -51,8 +54,26 @@ def recording_overhead(maze) -> tuple[float, float]:
     return plain, with_rrd
 
 
+def world_cost(maze, repeats: int = 3) -> tuple[float, float]:
+    """Wall time per simulated second of the mission in the ideal and the contest world,
+    interleaved (the contest runs may end early: the figure is per simulated second)."""
+    seconds = 30.0
+    times = {"ideal": [], "contest": []}
+    for _ in range(repeats):
+        for name in times:
+            config = dataclasses.replace(load_config(None, name),
+                                         run=RunConfig(time_limit_s=seconds))
+            mission = Mission(maze, config, seed=0)
+            start = time.perf_counter()
+            mission.run()
+            times[name].append((time.perf_counter() - start) / mission.sim.time_s)
+    return statistics.median(times["ideal"]), statistics.median(times["contest"])
+
+
 def main() -> None:
     maze16 = mazes.load(SHARED / "classic" / "AAMC15Maze.txt")
+    maze32 = mazes.load(SHARED / "halfsize" / "japan2019hef.txt")
+    cost = {16: world_cost(maze16), 32: world_cost(maze32)}
     closed_s, raw_s, ratio = closed_loop_ratio(maze16)
     mission = median_time(lambda: Mission(maze16, seed=0).run(), 3)
     recorded = recording_overhead(maze16)
@@ -98,6 +119,10 @@ def main() -> None:
         f"| batch of 8 generated 8x8 missions, 1 process | {throughput[1] * 60:.1f} missions/min |",
         f"| the same, {jobs_n} processes | {throughput[jobs_n] * 60:.1f} missions/min "
         f"({throughput[jobs_n] / throughput[1]:.2f}x) |",
+        *(f"| `--world contest` against `ideal` per simulated second, {name} | "
+          f"{cost[size][1] * 1e3:.1f} ms / {cost[size][0] * 1e3:.1f} ms: "
+          f"{cost[size][1] / cost[size][0]:.2f}x (aim: 1.3x or less) |"
+          for size, name in ((16, "AAMC15Maze (16x16)"), (32, "japan2019hef (32x32)"))),
     ]
     write_section("throughput", "\n".join(lines))
     print("\n".join(lines))
