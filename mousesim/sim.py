@@ -303,8 +303,8 @@ class Simulator:
         self._mouse_body = model.body("mouse").id
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
         self._root_dof = int(model.joint("mouse_root").dofadr[0])
-        self._is_wall = model.geom_group == WALL_GROUP
-        """Of each geom: a wall or a post, which the mouse touches."""
+        self._wall_geoms = frozenset(np.flatnonzero(model.geom_group == WALL_GROUP).tolist())
+        """The walls and posts, which the mouse touches."""
         self._ray_groups = np.zeros(6, dtype=np.uint8)
         self._ray_groups[WALL_GROUP] = 1
 
@@ -403,16 +403,17 @@ class Simulator:
         back-EMF; the battery gives V_oc - R_b sum(u_m I_m). Solved for V:
         V = (V_oc + (R_b / R) sum(u_m e_m)) / (1 + (R_b / R) sum(u_m^2))."""
         config = self.config
-        v_oc, r_b, r_w = config.battery_voltage, config.battery_resistance_ohm, (
-            config.winding_resistance_ohm)
-        qvel = self.data.qvel
-        duty = [self.motor_factors[i] * pwm[i] / PWM_MAX for i in (0, 1)]
-        emf = [self._emf_v_per_rad_s * qvel[self._wheel_dof[i]] for i in (0, 1)]
-        ratio = r_b / r_w
-        volts = (v_oc + ratio * (duty[0] * emf[0] + duty[1] * emf[1])) / (
-            1 + ratio * (duty[0] ** 2 + duty[1] ** 2))
+        v_oc, r_b, r_w = (config.battery_voltage, config.battery_resistance_ohm,
+                          config.winding_resistance_ohm)
+        qvel, factors, k = self.data.qvel, self.motor_factors, self._emf_v_per_rad_s
+        u0, u1 = factors[0] * pwm[0] / PWM_MAX, factors[1] * pwm[1] / PWM_MAX
+        e0, e1 = k * qvel[self._wheel_dof[0]], k * qvel[self._wheel_dof[1]]
+        volts = v_oc
+        if r_b:  # every control period: plain floats, not arrays
+            ratio = r_b / r_w
+            volts = (v_oc + ratio * (u0 * e0 + u1 * e1)) / (1 + ratio * (u0 * u0 + u1 * u1))
         self.supply_v = volts
-        self.motor_currents = tuple((duty[i] * volts - emf[i]) / r_w for i in (0, 1))
+        self.motor_currents = ((u0 * volts - e0) / r_w, (u1 * volts - e1) / r_w)
         return volts / v_oc
 
     def readings(self) -> Readings:
@@ -429,11 +430,10 @@ class Simulator:
         """Quadrature counts of each wheel: the motor shaft's angle at the encoder's
         resolution, which is the wheel's, ahead by half the gearbox's play in the way
         the motor last drove."""
-        per_rad = self._counts_per_rad
-        q = self.data.qpos
+        per_rad, q, sign = self._counts_per_rad, self.data.qpos, self._drive_sign
         play = self._backlash_rad / 2
-        return tuple(math.floor((q[self._wheel_qpos[i]] + play * self._drive_sign[i])
-                                * per_rad + 1e-9) for i in (0, 1))
+        return (math.floor((q[self._wheel_qpos[0]] + play * sign[0]) * per_rad + 1e-9),
+                math.floor((q[self._wheel_qpos[1]] + play * sign[1]) * per_rad + 1e-9))
 
     _BAD = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQVEL),
             int(mujoco.mjtWarning.mjWARN_BADQPOS))
@@ -457,7 +457,8 @@ class Simulator:
         # Sampled once per control period: a touch is a contact episode, and
         # episodes last far longer than one period.
         contacts = self.data.ncon
-        touching = contacts and self._is_wall[self.data.contact.geom[:contacts]].any()
+        touching = contacts and not self._wall_geoms.isdisjoint(
+            self.data.contact.geom[:contacts].ravel().tolist())
         if touching:
             if self.time_s - self._last_touch_s > self.TOUCH_GAP_S:
                 self.touches += 1
