@@ -13,14 +13,16 @@ def drive(maze: Maze, pwm: tuple[int, int], seconds: float, config: SimConfig | 
     """Drive at fixed PWM for ``seconds``; time series at the control period.
 
     Pose is ground truth in the maze frame (m, rad); encoders in counts; wheel
-    speeds in rad/s; ToF readings in mm as the firmware would see them;
-    ``touches`` the running count of wall contacts.
+    speeds in rad/s; ToF readings in mm as the firmware would see them; the battery's
+    voltage under load (V) and each motor's winding current (A); ``touches`` the
+    running count of wall contacts.
     """
     sim = Simulator(maze, config, seed=seed)
     command = Command(pwm_left=pwm[0], pwm_right=pwm[1])
     periods = round(seconds / sim.config.control_period_s)
     series = {"t_s": [], "pose": [], "encoders": [], "wheel_speed_rad_s": [],
-              "tof_mm": {name: [] for name in sim.tof_names}, "touches": []}
+              "tof_mm": {name: [] for name in sim.tof_names}, "supply_v": [],
+              "motor_current_a": [], "touches": []}
     for _ in range(periods):
         readings = sim.step(command)
         truth = sim.truth()
@@ -30,6 +32,8 @@ def drive(maze: Maze, pwm: tuple[int, int], seconds: float, config: SimConfig | 
         series["wheel_speed_rad_s"].append(list(truth.wheel_speed))
         for name, value in readings.tof_mm.items():
             series["tof_mm"][name].append(value)
+        series["supply_v"].append(sim.supply_v)
+        series["motor_current_a"].append(list(sim.motor_currents))
         series["touches"].append(sim.touches)
         if progress is not None:
             progress(truth.t_s)
@@ -40,6 +44,8 @@ def drive(maze: Maze, pwm: tuple[int, int], seconds: float, config: SimConfig | 
         "seed": seed,
         "control_period_s": sim.config.control_period_s,
         "motor_factors": list(sim.motor_factors),
+        "wheel_radius_m": [float(sim.model.geom(f"wheel_{side}_tyre").size[0])
+                           for side in ("left", "right")],
         "touches_total": sim.touches,
         **series,
     }

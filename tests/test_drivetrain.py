@@ -101,3 +101,19 @@ def test_the_builder_knows_the_wheels_size_ratio_to_a_calibration():
         left, right = (sim.model.geom(f"wheel_{s}_tyre").size[0] for s in ("left", "right"))
         assert sim.calibrated_wheel_ratio == pytest.approx(right / left, abs=2.5e-4)
     assert Simulator(open_maze()).calibrated_wheel_ratio == 1.0
+
+
+def test_the_drive_report_holds_the_supply_and_the_currents():
+    from mousesim.drive import drive
+
+    report = drive(open_maze(), (PWM_MAX, PWM_MAX), 0.2,
+                   SimConfig(motor_mismatch=0.0, battery_resistance_ohm=0.5))
+    first = report["motor_current_a"][0]
+    # at rest both windings draw V / R, and the supply sags by R_b times their sum
+    supply = 7.4 / (1 + 0.5 / 16.7 * 2)
+    assert report["supply_v"][0] == pytest.approx(supply)
+    assert first == pytest.approx([supply / 16.7] * 2)
+    # spinning up, the back-EMF takes the current down and the supply back up
+    assert report["motor_current_a"][-1][0] < first[0] / 2
+    assert report["supply_v"][-1] > report["supply_v"][0]
+    assert report["wheel_radius_m"] == [0.016, 0.016]
