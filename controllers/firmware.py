@@ -233,7 +233,7 @@ class MouseFirmware:
         if (front is None or not sensing.front_fresh
                 or self.walls.wall(odo.cell, odo.heading) is True):
             return
-        boundary_m = straight.next_sense_m - sensing.sense_offset_m  # of the cell ahead
+        boundary_m = self._centre_m(straight) + self.config.geometry.cell_m / 2
         to_wall_mm = (boundary_m - travelled) * MM_PER_M - sensing.front_to_boundary_mm
         if to_wall_mm - front > -WALL_AHEAD_MARGIN_CELLS * self.config.geometry.cell_m * (
                 MM_PER_M):
@@ -245,9 +245,14 @@ class MouseFirmware:
         self._walls_ahead = 0
         self.walls.set_wall(odo.cell, odo.heading, True)
         self.walls_corrected += 1
-        centre_m = boundary_m - self.config.geometry.cell_m / 2
+        centre_m = self._centre_m(straight)
         if straight.stop_m is None or straight.stop_m > centre_m:
             self.motion.stop_at(max(centre_m, travelled))
+
+    def _centre_m(self, straight: Straight) -> float:
+        """How far along ``straight`` the centre of the cell the mouse is in lies."""
+        return (straight.next_sense_m - self.sensing.sense_offset_m
+                - self.config.geometry.cell_m / 2)
 
     def _watch_for_stall(self, left: int, right: int) -> None:
         """Driving on a straight and the encoders stand still: it is pushing against a
@@ -268,7 +273,7 @@ class MouseFirmware:
         self.stalls += 1
         cell_m = self.config.geometry.cell_m
         travelled = odo.travelled(straight.ref)
-        centre_m = straight.next_sense_m - self.sensing.sense_offset_m - cell_m / 2
+        centre_m = self._centre_m(straight)
         if travelled > centre_m and self.walls.wall(odo.cell, odo.heading) is not True:
             self.walls.set_wall(odo.cell, odo.heading, True)
             self.walls_corrected += 1

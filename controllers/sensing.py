@@ -100,10 +100,12 @@ class WallSensing:
         self.front_wall_mm = front_at_sense_mm + cell_mm / 2
         """At the sense point, front readings below this are of this cell's far wall."""
         self.front_at_centre_mm = half_passage_mm - g.front_sensor_x_m * MM_PER_M
+        """The front reading at a cell's centre with a wall ahead."""
+        self.front_centre_wall_mm = self.front_at_centre_mm + cell_mm / 2
+        """Standing at a centre, front readings below this are of a wall of this cell."""
         self.front_to_boundary_mm = (g.front_sensor_x_m + g.wall_thickness_m / 2) * MM_PER_M
         """How much nearer the front sensor is to a wall on a cell boundary than the axle
         is to the boundary."""
-        """The front reading at a cell's centre with a wall ahead."""
         self.front_window_mm = (
             max(self.front_at_centre_mm + FRONT_WINDOW_MARGIN_MM, config.front_reliable_mm),
             self.front_at_centre_mm + g.cell_m * (FRONT_WINDOW_CELLS * MM_PER_M))
@@ -138,8 +140,7 @@ class WallSensing:
         self.front_fresh = front != self._last_front
         self._last_front = front
         t = readings.t_ms / MS_PER_S
-        centre_limit = self.front_at_centre_mm + self.cell_m * (MM_PER_M / 2)
-        for sensor, name, limit in ((FRONT, "front", centre_limit),
+        for sensor, name, limit in ((FRONT, "front", self.front_centre_wall_mm),
                                     (LEFT, "left", self.side_wall_mm),
                                     (RIGHT, "right", self.side_wall_mm)):
             reading = tof.get(name)
@@ -227,8 +228,7 @@ class WallSensing:
         if "front" in tof:
             votes = Votes()
             if at_centre:
-                now = self._confirmed_or(FRONT, tof["front"] < self.front_at_centre_mm
-                                         + self.cell_m * (MM_PER_M / 2))
+                now = self._confirmed_or(FRONT, tof["front"] < self.front_centre_wall_mm)
             else:
                 limit_m = sense_m + self.front_wall_mm / MM_PER_M
                 for where, at_least in self.front_seen:

@@ -39,9 +39,6 @@ class MazeScale:
     chassis_front_m: float | None = None
     """How far ahead of the axle the chassis (and the front ToF on its nose) reaches;
     None: as models/mouse.xml, scaled."""
-    side_sensors_ahead_m: float | None = None
-    """How far ahead of the axle the side ToF sensors sit; None: where models/mouse.xml
-    puts them, scaled."""
 
 
 CLASSIC = MazeScale(name="classic", cell=0.180, wall_thickness=0.012, wall_height=0.050,
@@ -87,9 +84,9 @@ class MazeBuild:
                             "wall_height_mm": (0.0, MAX_BUILD_ERROR_MM),
                             "gap_mm": (0.0, MAX_BUILD_ERROR_MM),
                             "floor_step_mm": (0.0, MAX_BUILD_ERROR_MM),
-                            "floor_friction_spread": (0.0, 0.9),
-                            "reflectance_spread": (0.0, 0.9),
-                            "panel_cells": (1, 64)})
+                            "floor_friction_spread": (0.0, MAX_BUILD_SPREAD),
+                            "reflectance_spread": (0.0, MAX_BUILD_SPREAD),
+                            "panel_cells": (1, MAX_PANEL_CELLS)})
 
     @property
     def exact(self) -> bool:
@@ -104,6 +101,9 @@ MAX_BUILD_ERROR_MM = 5.0
 MAX_THICKNESS_ERROR_MM = 2.5
 """Less than half the half-size maze's 6 mm wall."""
 MAX_WALL_ANGLE_DEG = 3.0
+MAX_BUILD_SPREAD = 0.9
+"""A factor's spread short of 1: no panel without grip, no wall that returns nothing."""
+MAX_PANEL_CELLS = 64
 BUILD_STREAM = 0x6D617A65
 """Seeds the build's draws apart from the simulator's: a seed draws the same maze
 whatever the sensors and motors draw."""
@@ -302,10 +302,6 @@ def _redesign(spec: mujoco.MjSpec, scale: MazeScale) -> None:
             site = spec.site(f"tof_front_{side}")
             site.pos = [min(site.pos[0], scale.chassis_front_m - DIAGONAL_INSET_M),
                         *site.pos[1:]]
-    if scale.side_sensors_ahead_m is not None:
-        for side in ("left", "right"):
-            site = spec.site(f"tof_{side}")
-            site.pos = [scale.side_sensors_ahead_m, *site.pos[1:]]
 
 
 def _stream(seed: int, part: int) -> np.random.Generator:
@@ -336,6 +332,7 @@ def _add_floor(spec: mujoco.MjSpec, maze: Maze, scale: MazeScale, build: MazeBui
         return {}
     grip = {}
     n = build.panel_cells
+    tyre_solref = spec.geom("wheel_left_tyre").solref
     for px in range(0, maze.width, n):
         for py in range(0, maze.height, n):
             # the outer panels reach under the outer walls' half thickness
@@ -354,8 +351,7 @@ def _add_floor(spec: mujoco.MjSpec, maze: Maze, scale: MazeScale, build: MazeBui
                 # the panel's own friction on the tyres: of a higher priority than the
                 # tyre's, with the contact MuJoCo mixes of the two equal-priority geoms
                 # (the mean of their time constants); the skids' priority is higher still
-                tyre = spec.geom("wheel_left_tyre").solref
-                geom.solref = [(tyre[0] + geom.solref[0]) / 2, tyre[1]]
+                geom.solref = [(tyre_solref[0] + geom.solref[0]) / 2, tyre_solref[1]]
                 geom.priority = PANEL_PRIORITY
                 grip[name] = factor
     if grip:
