@@ -12,7 +12,6 @@ with its unit and where it comes from.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field, fields
 
 from .hal import PWM_MAX

@@ -24,7 +24,7 @@ from controllers.config import check_ranges
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .maze import Maze
-from .world import TOF_SENSORS, WALL_GROUP, MazeBuild, MazeScale, World, build
+from .world import TOF_SENSORS, WALL_GROUP, MazeBuild, MazeScale, World, build, motor_torque_factor
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -177,7 +177,9 @@ class SimConfig:
     winding_resistance_ohm: float = 16.7
     """The motors' winding resistance, which sets the current they draw (an N20 6 V
     class motor stalls at 0.36 A). The model's torque line is its effective resistance,
-    this over the gearbox's efficiency (models/mouse.xml)."""
+    this over the gearbox's efficiency (models/mouse.xml). Of the classic mouse's
+    motors: the half-size mouse's smaller ones have it higher, as their torque is lower
+    (:func:`mousesim.world.motor_torque_factor`)."""
     wheel_radius_spread: float = 0.0
     """Each tyre's radius as a factor within 1 -/+ this: a pair differs by up to twice it."""
     gearbox_drag_spread: float = 0.0
@@ -299,6 +301,9 @@ class Simulator:
         """Back-EMF at the motor per rad/s of the wheel."""
         self._drive_sign = [0, 0]
         """Which way each gearbox last drove (for the backlash): -1, 0 or 1."""
+        self._winding_ohm = (config.winding_resistance_ohm
+                             / motor_torque_factor(world.scale.mouse_scale))
+        """This mouse's motors' winding resistance."""
 
         self._mouse_body = model.body("mouse").id
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
@@ -403,8 +408,7 @@ class Simulator:
         back-EMF; the battery gives V_oc - R_b sum(u_m I_m). Solved for V:
         V = (V_oc + (R_b / R) sum(u_m e_m)) / (1 + (R_b / R) sum(u_m^2))."""
         config = self.config
-        v_oc, r_b, r_w = (config.battery_voltage, config.battery_resistance_ohm,
-                          config.winding_resistance_ohm)
+        v_oc, r_b, r_w = config.battery_voltage, config.battery_resistance_ohm, self._winding_ohm
         qvel, factors, k = self.data.qvel, self.motor_factors, self._emf_v_per_rad_s
         u0, u1 = factors[0] * pwm[0] / PWM_MAX, factors[1] * pwm[1] / PWM_MAX
         e0, e1 = k * qvel[self._wheel_dof[0]], k * qvel[self._wheel_dof[1]]

@@ -172,6 +172,13 @@ def bare_posts(maze: Maze) -> list[tuple[int, int]]:
     ]
 
 
+def motor_torque_factor(factor: float) -> float:
+    """How much smaller the motors of a mouse scaled by ``factor`` are: their torque
+    goes with its mass times its wheel radius (:func:`scale_mouse`), and their winding
+    resistance up by the inverse."""
+    return factor**3
+
+
 def scale_mouse(spec: mujoco.MjSpec, factor: float) -> None:
     """Scale the mouse: lengths by ``factor``, masses by ``factor**2``, motors to match.
 
@@ -185,7 +192,7 @@ def scale_mouse(spec: mujoco.MjSpec, factor: float) -> None:
     if factor == 1.0:
         return
     mass_factor = factor**2
-    torque_factor = mass_factor * factor
+    torque_factor = motor_torque_factor(factor)
     for body in spec.bodies:
         if body.name == "world":
             continue
@@ -245,7 +252,7 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     spec.modelname = f"mousesim {maze.name or 'maze'} {maze.width}x{maze.height}"
     scale_mouse(spec, scale.mouse_scale)
     _redesign(spec, scale)
-    c, t = scale.cell, scale.wall_thickness
+    c = scale.cell
 
     spec.add_material(name="maze_floor", rgba=[0.1, 0.1, 0.1, 1])
     spec.add_material(name="maze_wall", rgba=[0.92, 0.92, 0.9, 1])

@@ -22,6 +22,23 @@ def test_the_winding_draws_the_datasheet_stall_current():
     assert 0.6 < sim.config.winding_resistance_ohm / effective < 0.7
 
 
+def test_the_half_size_mouse_s_smaller_motors_draw_less_current():
+    """Its motors give an eighth of the classic torque at the same speed: the winding
+    draws an eighth of the current, and the gearbox passes the same share of it."""
+    shares = []
+    for scale, stall_a in (("classic", N20_STALL_A_AT_6V), ("halfsize", N20_STALL_A_AT_6V / 8)):
+        sim = Simulator(open_maze(), SimConfig(motor_mismatch=0.0, battery_voltage=6.0,
+                                               scale=scale))
+        sim.step(Command(PWM_MAX, PWM_MAX))
+        assert sim.motor_currents[0] == pytest.approx(stall_a, rel=0.01)
+        # the winding's torque at the wheel against what the actuator applied there
+        # (at the period's end: the wheel has begun to turn, a little back-EMF)
+        winding_torque = sim._emf_v_per_rad_s * sim.motor_currents[0]
+        shares.append(float(sim.data.qfrc_actuator[sim._wheel_dof[0]]) / winding_torque)
+    assert shares[0] == pytest.approx(shares[1], rel=0.05)
+    assert 0.6 < shares[0] < 0.7
+
+
 def test_the_battery_sags_under_load_and_the_top_speed_with_it():
     stiff = Simulator(open_maze(), SimConfig(motor_mismatch=0.0))
     soft = Simulator(open_maze(), SimConfig(motor_mismatch=0.0, battery_resistance_ohm=2.0))

@@ -416,7 +416,8 @@ class BlindAheadMouse(KinematicMouse):
         heading = round(self.yaw / (math.pi / 2)) % 4  # 0 east, 1 north, 2 west, 3 south
         direction = (1, 0, 3, 2)[heading]  # the maze's: 0 north, 1 east, 2 south, 3 west
         cx, cy = (math.floor(v / CELL) for v in (self.x, self.y))
-        nose = [self.x + self.NOSE_M * math.cos(self.yaw), self.y + self.NOSE_M * math.sin(self.yaw)]
+        nose = [self.x + self.NOSE_M * math.cos(self.yaw),
+                self.y + self.NOSE_M * math.sin(self.yaw)]
         boundary = {0: (cy + 1) * CELL, 1: (cx + 1) * CELL, 2: cy * CELL, 3: cx * CELL}[direction]
         past = {0: nose[1] - boundary, 1: nose[0] - boundary,
                 2: boundary - nose[1], 3: boundary - nose[0]}[direction]
