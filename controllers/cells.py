@@ -26,8 +26,8 @@ from .hal import (
     DRIVE,
     EXPLORE,
     IDLE,
+    NO_RANGING_MM,
     ROTATE,
-    TOF_OUT_OF_RANGE_MM,
     Command,
     Readings,
     Telemetry,
@@ -43,8 +43,6 @@ HALF_STEPS = ((0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 
 """Half-cell step along each of the eight headings (x, y)."""
 ACK, CRASH = "ack", "crash"
 NO_WALL_AHEAD = math.inf
-NO_RANGING_MM = frozenset(TOF_OUT_OF_RANGE_MM.values())
-"""The codes a ToF part reads with no ranging: lost, or nothing in range."""
 LINE_SAMPLES = 5
 """Front rangings the first wall ahead is the median of."""
 SIDE_SAMPLES = 5

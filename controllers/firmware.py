@@ -97,6 +97,10 @@ class MouseFirmware:
         the first to be doubted when the floodfill finds no path."""
         self.walls_doubted = 0
         """Walls forgotten because without them there was no path."""
+        self._unsure_openings: set[int] = set()
+        """Directions out of the cell just entered that are open on no votes (seen at
+        the sense point only, or not yet): the mouse stops and turns in place there
+        rather than turning smoothly into what may be a wall."""
         self._stall_since: float | None = None
         self._stall_counts = (0, 0)
         self.steering = Steering(config, self.odometry, self.sensing)
@@ -215,6 +219,7 @@ class MouseFirmware:
         self.planner.cell_moves += 1
         if self.phase == RACE:  # no wall logging: the path is planned
             return
+        self._unsure_openings.clear()
         if odo.cell not in self.walls.visited:
             self._log_walls(readings, at_centre=False, sense_m=sense_m)
         self.sensing.restart_votes(passing=True)
@@ -326,6 +331,8 @@ class MouseFirmware:
                     self._doubtful[key] = (cell, direction)
                 elif periods >= DOUBTFUL_PERIODS or not present:
                     self._doubtful.pop(key, None)
+                if not (present or periods or at_centre):
+                    self._unsure_openings.add(direction)
         if not at_centre:  # it came in from behind
             self.walls.set_wall(cell, (heading + 2) % 4, False)
         self.walls.visit(cell)
@@ -341,7 +348,7 @@ class MouseFirmware:
             return
         centre_m = travelled + self.config.geometry.cell_m / 2 - self.sensing.sense_offset_m
         turn = (direction - heading) % 4 if isinstance(direction, int) else 0
-        if turn in (1, 3) and self.motion.arc_profile:
+        if turn in (1, 3) and self.motion.arc_profile and direction not in self._unsure_openings:
             self.planner.log_turn(turn)
             self.motion.turn_at(centre_m, turn, then=self._search_straight())
             return

@@ -16,6 +16,8 @@ PWM_MAX = 255
 TOF_OUT_OF_RANGE_MM = {"vl53l0x": 8190, "vl6180x": 255}
 """What each ToF part reads when nothing is in range (as the ST drivers report
 it: the VL53L0X's 8190 "out of range", the VL6180X's saturated 255)."""
+NO_RANGING_MM = frozenset(TOF_OUT_OF_RANGE_MM.values())
+"""The codes a ToF part reads with no ranging: lost, or nothing in range."""
 
 
 # The records that cross the boundary every control period are named tuples:

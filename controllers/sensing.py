@@ -7,11 +7,14 @@ is fresh (the parts update every 20 to 33 ms and hold their value in between)
 and close enough to place a stop, and whether the side beams are clear of the
 posts. Every threshold follows from the maze's and the mouse's geometry.
 
-A reading of no wall is believed only once it has lasted a ranging period and a
-half (:data:`TOF_HOLD_S`): two rangings in a row. A lost ranging reads out of range,
-as an opening does, for one ranging period; until an opening is confirmed the side
-(or the front, read standing at a centre) keeps what it was last confirmed to be, and
-the periods of an unconfirmed opening are not counted as votes.
+A ranging of something further than a wall of this cell (the wall a cell beyond an
+opening) is an opening at once: a wall this near would have returned the stronger
+light. An out-of-range reading is believed an opening only once it has lasted a
+ranging period and a half (:data:`TOF_HOLD_S`): two rangings in a row. A lost ranging
+reads out of range, as an opening with nothing in range does, for one ranging period;
+until such an opening is confirmed the side (or the front, read standing at a centre)
+keeps what it was last confirmed to be, and the periods of an unconfirmed opening are
+not counted as votes.
 
 A cell's walls are decided from every control period's readings on the way in,
 not from one: :meth:`WallSensing.sample` counts, period by period, whether the
@@ -39,7 +42,7 @@ from .config import (
     UNKNOWN_LATERAL_CELLS,
     FirmwareConfig,
 )
-from .hal import Readings
+from .hal import NO_RANGING_MM, Readings
 from .odometry import MS_PER_S
 
 FRONT, RIGHT, LEFT = 0, 1, 3
@@ -150,6 +153,10 @@ class WallSensing:
                 self._open_since[sensor] = None
                 self.confirmed[sensor] = self._seen_now[sensor] = True
                 continue
+            if reading not in NO_RANGING_MM:  # a ranging of a wall further on
+                self._open_since[sensor] = t
+                self.confirmed[sensor] = self._seen_now[sensor] = False
+                continue
             since = self._open_since[sensor]
             if since is None:
                 since = self._open_since[sensor] = t
@@ -221,8 +228,10 @@ class WallSensing:
         the heading, present, control periods of evidence), for the sensors there are.
         ``at_centre``: read standing at the centre, as last confirmed (one period of
         evidence); else at the sense point, just inside the cell, ``sense_m`` along the
-        straight, by the votes since the last one (as last confirmed where there are
-        none)."""
+        straight, by the votes since the last one. A side with no votes (no ranging
+        taken inside the cell yet: a half-size cell leaves room for about one) is, with
+        no periods of evidence, a wall as last confirmed, or open if its sensor has
+        begun to read an opening that is not yet confirmed."""
         tof = readings.tof_mm
         walls = []
         if "front" in tof:
@@ -237,10 +246,15 @@ class WallSensing:
                 now = tof["front"] < self.front_wall_mm
             walls.append(self._decided(votes, FRONT_WALL_SHARE, FRONT, now))
         for side, name in ((LEFT, "left"), (RIGHT, "right")):
-            if name in tof:
-                votes = Votes() if at_centre else self.side_votes[side]
-                walls.append(self._decided(votes, SIDE_WALL_SHARE, side, self._confirmed_or(
-                    side, tof[name] < self.side_wall_mm)))
+            if name not in tof:
+                continue
+            now = self._confirmed_or(side, tof[name] < self.side_wall_mm)
+            if at_centre:
+                walls.append((side, now, 1))
+            elif self.side_votes[side].periods:
+                walls.append(self._decided(self.side_votes[side], SIDE_WALL_SHARE, side, now))
+            else:  # no ranging inside the cell yet: an opening begun is one, unconfirmed
+                walls.append((side, now and self._open_since[side] is None, 0))
         return walls
 
     def _confirmed_or(self, sensor: int, now: bool) -> bool:

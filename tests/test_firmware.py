@@ -469,3 +469,29 @@ def test_walls_believed_on_no_evidence_are_doubted_when_there_is_no_path():
     assert t.phase == DONE, t.message
     assert believed_walls_are_true(t, maze)
     assert len(cells) - 1 == maze.shortest_path_length()
+
+
+def test_an_opening_seen_on_no_evidence_is_turned_into_from_a_stop():
+    """The corner's opening decided at the sense point on no votes (as when no ranging
+    fitted inside the cell): it may be a lost ranging of a wall, so the mouse stops at
+    the centre and turns in place rather than turning smoothly into it."""
+    maze = _corner_maze()
+    slowest = {}
+    for unsure in (False, True):
+        firmware = firmware_for(maze, search_turn_radius_cells=0.30)
+        sensing = firmware.sensing
+        if unsure:
+            seen = sensing.cell_walls
+            sensing.cell_walls = lambda *args, seen=seen, **kw: [
+                (turn, present, 0 if not present else periods)
+                for turn, present, periods in seen(*args, **kw)]
+        mouse = KinematicMouse(maze)
+        readings, slowest[unsure] = mouse.readings(), math.inf
+        while not firmware.telemetry().goal_found and mouse.t < 10:
+            readings = mouse.step(firmware.loop(readings))
+            if mouse.cell == (0, 1):
+                speed = (mouse.w[0] + mouse.w[1]) / 2 * 0.016
+                slowest[unsure] = min(slowest[unsure], speed)
+        assert firmware.telemetry().goal_found
+    assert slowest[False] > 0.2  # m/s: with votes it turns at speed
+    assert slowest[True] < 0.01  # it stops and turns in place

@@ -85,10 +85,11 @@ def test_wall_map_errors_counts_each_wrong_wall_once():
 
 def test_config_file_changes_the_run(tmp_path):
     path = tmp_path / "fast.toml"
-    path.write_text("[firmware]\nbase_pwm = 110\n[run]\ntime_limit_s = 4.0\n")
+    path.write_text("[firmware]\nbase_pwm = 110\n[run]\ntime_limit_s = 1.5\n")
     config = load_config(path)
-    assert config.firmware.base_pwm == 110 and config.run.time_limit_s == 4.0
-    slow = Mission(SMALL, MissionConfig(run=RunConfig(time_limit_s=4.0)), seed=1).run()
+    assert config.firmware.base_pwm == 110 and config.run.time_limit_s == 1.5
+    # in the first straight, before the first decision: the faster search covers more
+    slow = Mission(SMALL, MissionConfig(run=RunConfig(time_limit_s=1.5)), seed=1).run()
     fast = Mission(SMALL, config, seed=1).run()
     assert fast["explore"]["distance_m"] > slow["explore"]["distance_m"]
 

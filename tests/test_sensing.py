@@ -163,3 +163,29 @@ def test_standing_at_a_centre_a_lost_ranging_is_not_an_opening():
     # a wall is believed at once
     back = _stand(s, {"front": 24, "left": 56, "right": 56}, 138, 140)
     assert walls(s, back, at_centre=True) == {FRONT: True, LEFT: True, RIGHT: True}
+
+
+def test_a_ranging_of_a_wall_further_on_is_an_opening_at_once():
+    """Beyond a wall of this cell, in range: a wall this near would have returned the
+    stronger light, so it is an opening without waiting for a second ranging. Out of
+    range it may be a lost ranging, and waits for the second."""
+    further_mm = 180  # above the 146 mm side threshold, within the VL6180X's 200 mm
+    for far, opened_at_once in ((further_mm, True), (255, False)):
+        s = WallSensing(FirmwareConfig())
+        _stand(s, {"front": 24, "left": 56, "right": 56}, 0, 100)
+        now = _stand(s, {"front": 24, "left": far, "right": 56}, 100, 102)
+        assert walls(s, now, at_centre=True)[LEFT] is not opened_at_once
+
+
+def test_with_no_ranging_inside_the_cell_yet_an_opening_begun_is_open_on_no_evidence():
+    """At the sense point with no votes (a half-size cell leaves room for about one
+    ranging): a side that has begun to read an opening is open, a side still reading a
+    wall is one, each on no periods of evidence."""
+    s = WallSensing(FirmwareConfig())
+    _stand(s, {"front": 1000, "left": 56, "right": 56}, 0, 100)
+    now = _stand(s, {"front": 1000, "left": 255, "right": 56}, 100, 110)
+    decided = {turn: (present, periods)
+               for turn, present, periods in s.cell_walls(now, False, SENSE_M)}
+    assert decided[LEFT] == (False, 0) and decided[RIGHT] == (True, 0)
+    # standing at a centre the same opening is not yet believed
+    assert walls(s, now, at_centre=True)[LEFT] is True
