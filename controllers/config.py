@@ -49,10 +49,12 @@ UNKNOWN_LATERAL_CELLS = 0.1
 """How far off the centre line (in cells) the mouse is taken to be when the offset is
 not known."""
 
-TOF_HOLD_S = 0.035
-"""A ToF part holds its last ranging for up to its timing budget (VL53L0X 33 ms,
-VL6180X 25 ms): a side reading counts for a cell only this long after the sensor
-entered it, when it is surely of that cell."""
+TOF_HOLD_MARGIN_S = 0.002
+"""A ToF part holds its last ranging for its ranging period (``Geometry``'s
+``front_ranging_s``, ``side_ranging_s``); a reading is surely of a new ranging once it
+has lasted that and this much more (a control period, in which the ranging shows): an
+out-of-range reading is then an opening, not one lost ranging, and a side reading
+counts for a cell once that long after the sensor entered it."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
 DOUBTFUL_PERIODS = 2
@@ -180,6 +182,10 @@ class Geometry:
     side_sensor_x_m: float = 0.034
     side_sensor_y_m: float = 0.028
     """Side ToF sensors off the centre line."""
+    front_ranging_s: float = 0.033
+    """The front ToF's ranging period, as its timing budget is set (VL53L0X 33 ms)."""
+    side_ranging_s: float = 0.025
+    """The side ToFs' ranging period (VL6180X 25 ms)."""
 
 
 @dataclass(frozen=True, kw_only=True)

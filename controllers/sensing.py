@@ -9,8 +9,9 @@ posts. Every threshold follows from the maze's and the mouse's geometry.
 
 A ranging of something further than a wall of this cell (the wall a cell beyond an
 opening) is an opening at once: a wall this near would have returned the stronger
-light. An out-of-range reading is believed an opening only once it has lasted a
-ranging period and a half (:data:`TOF_HOLD_S`): two rangings in a row. A lost ranging
+light. An out-of-range reading is believed an opening only once it has lasted the
+part's ranging period and a control period more (:data:`TOF_HOLD_MARGIN_S`): two
+rangings in a row. A lost ranging
 reads out of range, as an opening with nothing in range does, for one ranging period;
 until such an opening is confirmed the side (or the front, read standing at a centre)
 keeps what it was last confirmed to be, and the periods of an unconfirmed opening are
@@ -38,7 +39,7 @@ from .config import (
     POST_CLEARANCE_CELLS,
     SIDE_WALL_SHARE,
     TOF_HALF_CONE_RAD,
-    TOF_HOLD_S,
+    TOF_HOLD_MARGIN_S,
     UNKNOWN_LATERAL_CELLS,
     FirmwareConfig,
 )
@@ -88,6 +89,10 @@ class WallSensing:
         g = config.geometry
         self.cell_m = g.cell_m
         self.side_sensor_x_m = g.side_sensor_x_m
+        self.side_hold_s = g.side_ranging_s + TOF_HOLD_MARGIN_S
+        """How long a side reading must last to be surely of a new ranging."""
+        self._hold_s = {FRONT: g.front_ranging_s + TOF_HOLD_MARGIN_S,
+                        LEFT: self.side_hold_s, RIGHT: self.side_hold_s}
         self.sense_offset_m = config.sense_offset_cells * g.cell_m
         """How far past a cell boundary the walls of the new cell are read."""
         cell_mm = g.cell_m * MM_PER_M
@@ -160,7 +165,7 @@ class WallSensing:
             since = self._open_since[sensor]
             if since is None:
                 since = self._open_since[sensor] = t
-            if t - since >= TOF_HOLD_S or self.confirmed[sensor] is None:
+            if t - since >= self._hold_s[sensor] or self.confirmed[sensor] is None:
                 self.confirmed[sensor] = self._seen_now[sensor] = False
             else:
                 self._seen_now[sensor] = None
@@ -181,12 +186,12 @@ class WallSensing:
         if along > clear:  # the side sensors are inside the cell ahead, off its posts
             if self._zone_t is None:
                 self._zone_t = t
-            if t - self._zone_t >= TOF_HOLD_S:  # a ranging taken in there
+            if t - self._zone_t >= self.side_hold_s:  # a ranging taken in there
                 self._vote_sides(tof, self.side_votes)
         passed = self.passed
         if passed is not None and not passed.done:
             if along + self.cell_m < self.cell_m - clear:
-                if t - passed.zone_t >= TOF_HOLD_S:
+                if t - passed.zone_t >= self.side_hold_s:
                     self._vote_sides(tof, passed.votes)
             else:  # the sensors near its far posts: the pass is complete
                 passed.done = True

@@ -69,8 +69,8 @@ def ranging(period_s, lost):
 
 def test_a_lost_side_ranging_does_not_open_the_wall():
     # the side sensors (34 mm ahead of the axle) pass the boundary 90 mm on, are clear of
-    # the posts 27 mm later, and their rangings count 35 ms after that, to the sense point
-    counted_from_s = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.035
+    # the posts 27 mm later, and their rangings count 27 ms after that, to the sense point
+    counted_from_s = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.027
     counted = range(int(counted_from_s / 0.025), int(SENSE_M / SPEED_MPS / 0.025) + 1)
     assert len(counted) >= 2
     for lost in counted:
@@ -150,16 +150,22 @@ def _stand(s, tof, from_ms, to_ms):
 
 
 def test_standing_at_a_centre_a_lost_ranging_is_not_an_opening():
+    """An out-of-range reading is an opening once it has lasted the part's ranging
+    period and a control period more: 27 ms for a side VL6180X (25 ms), 35 ms for the
+    front VL53L0X (33 ms). One lost ranging lasts one period."""
     s = WallSensing(FirmwareConfig())
     _stand(s, {"front": 24, "left": 56, "right": 56}, 0, 100)  # walls on three sides
-    lost = _stand(s, {"front": 8190, "left": 255, "right": 56}, 100, 102)
+    out = {"front": 8190, "left": 255, "right": 56}
+    lost = _stand(s, out, 100, 102)
     assert walls(s, lost, at_centre=True) == {FRONT: True, LEFT: True, RIGHT: True}
-    # out of range for 34 ms (a VL6180X ranges every 25 ms): not yet two rangings
-    lost = _stand(s, {"front": 8190, "left": 255, "right": 56}, 102, 136)
+    lost = _stand(s, out, 102, 128)  # out of range for 26 ms: not yet two rangings
     assert walls(s, lost, at_centre=True) == {FRONT: True, LEFT: True, RIGHT: True}
-    # for 35 ms: two rangings in a row, an opening
-    opened = _stand(s, {"front": 8190, "left": 255, "right": 56}, 136, 138)
-    assert walls(s, opened, at_centre=True) == {FRONT: False, LEFT: False, RIGHT: True}
+    side_open = _stand(s, out, 128, 134)  # 28 to 32 ms: the side's second ranging
+    assert walls(s, side_open, at_centre=True) == {FRONT: True, LEFT: False, RIGHT: True}
+    front_open = _stand(s, out, 134, 136)  # 34 ms: not yet the front's second
+    assert walls(s, front_open, at_centre=True) == {FRONT: True, LEFT: False, RIGHT: True}
+    front_open = _stand(s, out, 136, 138)
+    assert walls(s, front_open, at_centre=True) == {FRONT: False, LEFT: False, RIGHT: True}
     # a wall is believed at once
     back = _stand(s, {"front": 24, "left": 56, "right": 56}, 138, 140)
     assert walls(s, back, at_centre=True) == {FRONT: True, LEFT: True, RIGHT: True}
