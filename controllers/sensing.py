@@ -34,6 +34,7 @@ from .config import (
     FRONT_WALL_SHARE,
     FRONT_WINDOW_CELLS,
     FRONT_WINDOW_MARGIN_MM,
+    LATERAL_LIMIT_CELLS,
     MM_PER_M,
     NO_READING_MM,
     POST_CLEARANCE_CELLS,
@@ -103,6 +104,10 @@ class WallSensing:
         """Side readings below this are of a wall of this cell."""
         self.side_centering_mm = self.side_nominal_mm + cell_mm / 4
         """Side readings below this are close enough to centre on."""
+        self.side_plausible_mm = self.side_nominal_mm + LATERAL_LIMIT_CELLS * cell_mm
+        """The longest reading a wall of this cell gives, the mouse as far off the centre
+        line as it can be. Between this and :attr:`side_wall_mm` a reading is of a
+        cone split between a post (or a wall's end) and an opening: no vote."""
         front_at_sense_mm = (cell_mm - g.wall_thickness_m * (MM_PER_M / 2)
                              - (self.sense_offset_m + g.front_sensor_x_m) * MM_PER_M)
         self.front_wall_mm = front_at_sense_mm + cell_mm / 2
@@ -156,6 +161,9 @@ class WallSensing:
                 continue
             if reading < limit:
                 self._open_since[sensor] = None
+                if sensor != FRONT and reading > self.side_plausible_mm:
+                    self._seen_now[sensor] = None  # a split cone: neither wall nor opening
+                    continue
                 self.confirmed[sensor] = self._seen_now[sensor] = True
                 continue
             if reading not in NO_RANGING_MM:  # a ranging of a wall further on

@@ -195,3 +195,20 @@ def test_with_no_ranging_inside_the_cell_yet_an_opening_begun_is_open_on_no_evid
     assert decided[LEFT] == (False, 0) and decided[RIGHT] == (True, 0)
     # standing at a centre the same opening is not yet believed
     assert walls(s, now, at_centre=True)[LEFT] is True
+
+
+def test_a_cone_split_between_a_post_and_an_opening_is_no_vote():
+    """A side reading too long for a wall of this cell (the mouse can be at most 0.2
+    cells off the centre line: 56 + 36 mm) and too short for the wall a cell further on
+    is of a cone part on a post, part through an opening: it counts neither way."""
+    s = WallSensing(FirmwareConfig())
+    assert s.side_plausible_mm == pytest.approx(SIDE_ON_LINE_MM + 0.2 * 180)
+    zone_s = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.027
+    split_until_s = (zone_s + SENSE_M / SPEED_MPS) / 2  # the first half of the votes
+    drive_in(s, lambda t: 120 if t < split_until_s else 255, lambda t, x: 1000)
+    got = walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)
+    assert got[LEFT] is False and got[RIGHT] is False
+    # a wall of this cell read off the line, within the limit, is a wall
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 88, lambda t, x: 1000)
+    assert walls(s, reading(front=1000, left=88, right=88), False, SENSE_M)[LEFT] is True
