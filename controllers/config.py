@@ -79,6 +79,11 @@ SIDE_WALL_SHARE = 0.25
 side sensor entered the cell (clear of its posts) read one. A lost ranging reads out
 of range, as an opening does, for a whole ranging period: a lower share than half
 keeps one or two lost rangings among three or four from opening a wall."""
+FRONT_WALL_PLAUSIBLE_CELLS = 0.25
+"""A front reading of the far wall of the cell entered puts it at most this far (in
+cells) beyond where that wall should be (the odometry, the wall's build, the part's
+noise). One that puts it further, yet short of the wall a cell on, is of a cone split
+between the cell's far posts and the wall beyond: no vote."""
 FRONT_WALL_SHARE = 0.34
 """A front wall is believed when at least this share of the control periods since the
 last sense point placed one at the far side of the cell entered."""

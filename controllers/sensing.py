@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 
 from .config import (
+    FRONT_WALL_PLAUSIBLE_CELLS,
     FRONT_WALL_SHARE,
     FRONT_WINDOW_CELLS,
     FRONT_WINDOW_MARGIN_MM,
@@ -253,7 +254,10 @@ class WallSensing:
                 now = self._confirmed_or(FRONT, tof["front"] < self.front_centre_wall_mm)
             else:
                 limit_m = sense_m + self.front_wall_mm / MM_PER_M
+                split_m = limit_m - (0.5 - FRONT_WALL_PLAUSIBLE_CELLS) * self.cell_m
                 for where, at_least in self.front_seen:
+                    if split_m <= where < limit_m:
+                        continue  # a cone split between the far posts and the wall beyond
                     if not (at_least and where < limit_m):  # else it may be a side wall
                         votes.add(where < limit_m)
                 now = tof["front"] < self.front_wall_mm

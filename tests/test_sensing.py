@@ -212,3 +212,21 @@ def test_a_cone_split_between_a_post_and_an_opening_is_no_vote():
     s = WallSensing(FirmwareConfig())
     drive_in(s, lambda t: 88, lambda t, x: 1000)
     assert walls(s, reading(front=1000, left=88, right=88), False, SENSE_M)[LEFT] is True
+
+
+def test_a_front_cone_split_between_the_far_posts_and_the_wall_beyond_is_no_vote():
+    """A front reading that puts the wall ahead more than a quarter cell beyond the far
+    wall of the cell entered (88.8 mm past the sense point), yet short of the wall a cell
+    on, is of the cone part on the far posts, part on the wall beyond: no vote."""
+    far_m = SENSE_M + 0.0888
+    split_m, beyond_m = far_m + 0.060, far_m + 0.180
+    until_m = 0.6 * SENSE_M  # the first 60% of the way in reads split
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 255,
+             lambda t, x: round(((split_m if x < until_m else beyond_m) - x) * 1000))
+    assert walls(s, reading(front=269, left=255, right=255), False, SENSE_M)[FRONT] is False
+    # the far wall itself, a little further than it should be (a wall built off its
+    # line, odometry short): still a wall
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 255, lambda t, x: round((far_m + 0.030 - x) * 1000))
+    assert walls(s, reading(front=119, left=255, right=255), False, SENSE_M)[FRONT] is True
