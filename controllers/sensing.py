@@ -11,11 +11,10 @@ A ranging of something further than a wall of this cell (the wall a cell beyond 
 opening) is an opening at once: a wall this near would have returned the stronger
 light. An out-of-range reading is believed an opening only once it has lasted the
 part's ranging period and a control period more (:data:`TOF_HOLD_MARGIN_S`): two
-rangings in a row. A lost ranging
-reads out of range, as an opening with nothing in range does, for one ranging period;
-until such an opening is confirmed the side (or the front, read standing at a centre)
-keeps what it was last confirmed to be, and the periods of an unconfirmed opening are
-not counted as votes.
+rangings in a row. A lost ranging reads out of range, as an opening with nothing in
+range does, for one ranging period; until such an opening is confirmed the side (or
+the front, read standing at a centre) keeps what it was last confirmed to be, and the
+periods of an unconfirmed opening are not counted as votes.
 
 A cell's walls are decided from every control period's readings on the way in,
 not from one: :meth:`WallSensing.sample` counts, period by period, whether the
