@@ -44,6 +44,9 @@ def test_walls_of_a_cell_at_its_centre_and_at_the_sense_point():
 PERIOD_S = 0.002
 SPEED_MPS = 0.4
 SENSE_M = 0.5 * 0.180 + 0.14 * 0.180  # the first sense point of a straight from a centre
+# the side sensors (34 mm ahead of the axle) pass the boundary 90 mm on, are clear of the
+# posts 27 mm later, and their rangings count 27 ms after that, to the sense point
+SIDE_VOTES_FROM_S = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.027
 
 
 def drive_in(s, side_mm, front_mm, until_m=SENSE_M):
@@ -68,10 +71,7 @@ def ranging(period_s, lost):
 
 
 def test_a_lost_side_ranging_does_not_open_the_wall():
-    # the side sensors (34 mm ahead of the axle) pass the boundary 90 mm on, are clear of
-    # the posts 27 mm later, and their rangings count 27 ms after that, to the sense point
-    counted_from_s = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.027
-    counted = range(int(counted_from_s / 0.025), int(SENSE_M / SPEED_MPS / 0.025) + 1)
+    counted = range(int(SIDE_VOTES_FROM_S / 0.025), int(SENSE_M / SPEED_MPS / 0.025) + 1)
     assert len(counted) >= 2
     for lost in counted:
         s = WallSensing(FirmwareConfig())
@@ -203,8 +203,7 @@ def test_a_cone_split_between_a_post_and_an_opening_is_no_vote():
     is of a cone part on a post, part through an opening: it counts neither way."""
     s = WallSensing(FirmwareConfig())
     assert s.side_plausible_mm == pytest.approx(SIDE_ON_LINE_MM + 0.2 * 180)
-    zone_s = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.027
-    split_until_s = (zone_s + SENSE_M / SPEED_MPS) / 2  # the first half of the votes
+    split_until_s = (SIDE_VOTES_FROM_S + SENSE_M / SPEED_MPS) / 2  # the first half of the votes
     drive_in(s, lambda t: 120 if t < split_until_s else 255, lambda t, x: 1000)
     got = walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)
     assert got[LEFT] is False and got[RIGHT] is False
