@@ -41,6 +41,12 @@ POST_CLEARANCE_CELLS = 0.15
 """A side ranging counts for the lateral offset only this far (in cells) from a cell
 boundary: nearer, the 25-degree beams catch the edge of a post."""
 
+BOTH_WALLS_TOLERANCE_CELLS = 0.1
+"""Two side readings are of this corridor's two walls only if they add up to the
+passage's width within this (in cells): the build's millimetre and the parts' noise
+are well inside it. A pair further off has a ranging of a post, or of a wall beyond an
+opening, and says nothing sure about the offset."""
+
 TOF_HALF_CONE_RAD = math.radians(12.5)
 """Half the ToF parts' field of view (VL53L0X and VL6180X datasheets: 25 degrees). The
 part reports the light-weighted distance of all its cone meets: a cone's edge on a side

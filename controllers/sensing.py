@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 
 from .config import (
+    BOTH_WALLS_TOLERANCE_CELLS,
     FRONT_WALL_PLAUSIBLE_CELLS,
     FRONT_WALL_SHARE,
     FRONT_WINDOW_CELLS,
@@ -104,6 +105,7 @@ class WallSensing:
         """Side readings below this are of a wall of this cell."""
         self.side_centering_mm = self.side_nominal_mm + cell_mm / 4
         """Side readings below this are close enough to centre on."""
+        self.both_walls_tolerance_mm = BOTH_WALLS_TOLERANCE_CELLS * cell_mm
         self.side_plausible_mm = self.side_nominal_mm + LATERAL_LIMIT_CELLS * cell_mm
         """The longest reading a wall of this cell gives, the mouse as far off the centre
         line as it can be. Between this and :attr:`side_wall_mm` a reading is of a
@@ -302,12 +304,16 @@ class WallSensing:
     def side_offset(self, readings: Readings) -> tuple[str, float, tuple[int, int]]:
         """Which side walls are close enough to centre on (BOTH, LEFT_WALL, RIGHT_WALL
         or NO_WALL), the offset from the centre line they give (mm, + right of the
-        line... as the wall PID's error), and the two side readings."""
+        line... as the wall PID's error), and the two side readings. Two readings
+        that do not add up to the passage's width are not of two walls: one of them
+        is of a post or of a wall beyond an opening, and neither is centred on."""
         tof = readings.tof_mm
         left, right = tof.get("left", NO_READING_MM), tof.get("right", NO_READING_MM)
         has_left, has_right = left < self.side_centering_mm, right < self.side_centering_mm
         nominal = self.side_nominal_mm
         if has_left and has_right:
+            if abs(left + right - 2 * nominal) > self.both_walls_tolerance_mm:
+                return NO_WALL, 0.0, (left, right)
             return BOTH, (right - left) / 2, (left, right)
         if has_left:
             return LEFT_WALL, nominal - left, (left, right)

@@ -117,6 +117,17 @@ def test_the_side_offset_is_positive_left_of_the_line():
     assert s.side_offset(reading(front=100))[0] == NO_WALL  # no side sensors at all
 
 
+def test_two_side_readings_are_two_walls_only_if_they_span_the_passage():
+    """On the line each side reads 56 mm: any offset keeps the sum at 112 mm. A pair
+    more than a tenth of a cell (18 mm) off that has a ranging of a post or of a wall
+    beyond an opening in it, and is not centred on."""
+    s = WallSensing(FirmwareConfig())
+    assert s.side_offset(reading(left=40, right=72))[:2] == (BOTH, 16.0)  # 16 mm left
+    assert s.side_offset(reading(left=56, right=56 + 17))[0] == BOTH
+    assert s.side_offset(reading(left=56, right=56 + 19))[0] == NO_WALL
+    assert s.side_offset(reading(left=30, right=56 - 26 - 19))[0] == NO_WALL  # too near
+
+
 def test_a_front_ranging_is_trusted_when_fresh_and_in_the_window():
     s = WallSensing(FirmwareConfig())
     low, high = s.front_window_mm
