@@ -90,6 +90,17 @@ FRONT_WALL_PLAUSIBLE_CELLS = 0.25
 cells) beyond where that wall should be (the odometry, the wall's build, the part's
 noise). One that puts it further, yet short of the wall a cell on, is of a cone split
 between the cell's far posts and the wall beyond: no vote."""
+ALONG_RESYNC_DEADBAND_CELLS = 0.1
+"""A front ranging of the wall believed ahead moves the cells along a straight only by
+what it is off beyond this (in cells): the part's noise, the lag of its ranging window,
+the wall's build and the odometry of a straight are inside it, so a mouse whose
+odometry holds is never moved; the error a turn carries into the straight is not."""
+ALONG_RESYNC_LIMIT_CELLS = 0.45
+"""A front ranging further than this (in cells) from where the wall believed ahead
+should be is of another wall (one not yet seen, or misread): no correction."""
+ALONG_RESYNC_RANGINGS = 2
+"""Fresh front rangings in a row that must agree (off the same way, beyond the deadband)
+before the cells along a straight are moved."""
 FRONT_WALL_SHARE = 0.34
 """A front wall is believed when at least this share of the control periods since the
 last sense point placed one at the far side of the cell entered."""

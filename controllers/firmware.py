@@ -24,7 +24,12 @@ only where the readings arrive. docs/firmware.md shows the layers.
 
 from __future__ import annotations
 
+import math
+
 from .config import (
+    ALONG_RESYNC_DEADBAND_CELLS,
+    ALONG_RESYNC_LIMIT_CELLS,
+    ALONG_RESYNC_RANGINGS,
     BACK_OFF_MIN_CELLS,
     BACK_OFF_PWM_ABOVE_MIN,
     CHECK_MIN_PERIODS,
@@ -97,6 +102,8 @@ class MouseFirmware:
         the first to be doubted when the floodfill finds no path."""
         self.walls_doubted = 0
         """Walls forgotten because without them there was no path."""
+        self.along_resyncs = 0
+        """Times a front ranging moved the cells along a straight."""
         self._unsure_openings: set[int] = set()
         """Directions out of the cell just entered that are open on no votes (seen at
         the sense point only, or not yet): the mouse stops and turns in place there
@@ -194,6 +201,7 @@ class MouseFirmware:
         front = self.sensing.trusted_front(readings)
         if front is not None:
             straight.front_ranging = (front, travelled)
+        self._resync_along(readings, straight, travelled)
         if self.state == DRIVE and self.phase != RACE and straight.turn_m is None:
             self._wall_ahead_check(readings, straight, travelled)
         if self.state == DRIVE and (straight.stop_m is not None or straight.turn_m is not None):
@@ -253,6 +261,58 @@ class MouseFirmware:
         centre_m = self._centre_m(straight)
         if straight.stop_m is None or straight.stop_m > centre_m:
             self.motion.stop_at(max(centre_m, travelled))
+
+    def _resync_along(self, readings: Readings, straight: Straight,
+                      travelled: float) -> None:
+        """A fresh front ranging of the wall believed ahead, near enough that its cone
+        misses the side walls, says where the cells lie along the straight. The turn
+        the straight came out of may have left the mouse further off than its odometry
+        knows: when rangings in a row agree, the cells move by the least of their
+        errors beyond the deadband, never back past the sense point last crossed."""
+        front = readings.tof_mm.get("front")
+        if front is None or not self.sensing.front_fresh:
+            return
+        window_start, straight.last_front_m = straight.last_front_m, travelled
+        errors = straight.along_errors
+        error = None if window_start is None else self._front_wall_error(
+            front, straight, (window_start + travelled) / 2)
+        if error is None or (errors and error * errors[-1] <= 0):
+            errors.clear()
+        if error is None:
+            return
+        errors.append(error)
+        if len(errors) < ALONG_RESYNC_RANGINGS:
+            return
+        shift = min(errors, key=abs)
+        errors.clear()
+        last_sense_m = straight.next_sense_m - self.config.geometry.cell_m
+        straight.shift_cells(min(shift, travelled - last_sense_m))
+        self.along_resyncs += 1
+
+    def _front_wall_error(self, front_mm: int, straight: Straight,
+                          ranged_m: float) -> float | None:
+        """How much further (m) than the odometry puts it the front ranging puts the wall
+        believed ahead, beyond the deadband, for a ranging taken ``ranged_m`` along the
+        straight (the middle of its window: the part averages over it). None within the
+        deadband, beyond the limit (another wall), with a wall ahead not yet known, or
+        a ranging too near to trust or far enough to be of a side wall."""
+        odo, cell_m = self.odometry, self.config.geometry.cell_m
+        if not (self.config.front_reliable_mm < front_mm < self.sensing.front_clear_mm(
+                odo.heading_error(), odo.lateral.offset_m)):
+            return None
+        boundary_m = self._centre_m(straight) + cell_m / 2
+        cell = odo.cell
+        while (wall := self.walls.wall(cell, odo.heading)) is False:
+            cell = step(cell, odo.heading)
+            boundary_m += cell_m
+        if wall is None:
+            return None
+        expected_m = boundary_m - ranged_m - self.sensing.front_to_boundary_mm / MM_PER_M
+        error = front_mm / MM_PER_M - expected_m
+        deadband = ALONG_RESYNC_DEADBAND_CELLS * cell_m
+        if not deadband < abs(error) <= ALONG_RESYNC_LIMIT_CELLS * cell_m:
+            return None
+        return math.copysign(abs(error) - deadband, error)
 
     def _centre_m(self, straight: Straight) -> float:
         """How far along ``straight`` the centre of the cell the mouse is in lies."""

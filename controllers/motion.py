@@ -100,6 +100,12 @@ class Straight:
     front_ranging: tuple[int, float] | None = None
     """The last fresh front reading (mm) on this straight in the range trusted to place
     its end, and the distance travelled when it was taken."""
+    last_front_m: float | None = None
+    """The distance travelled at the last fresh front ranging: where the part's next
+    ranging window began."""
+    along_errors: list[float] = field(default_factory=list)
+    """The latest fresh front rangings' errors along the straight beyond the deadband
+    (m, + the cells lie further on), in a row."""
     handover_pwm: int | None = None
 
     def start(self, m: Motion, handover_pwm: int | None) -> None:
@@ -121,6 +127,15 @@ class Straight:
         self.ref = odo.encoders
         odo.lateral.start_straight()
         m.steering.start_straight()
+
+    def shift_cells(self, delta_m: float) -> None:
+        """The cells lie ``delta_m`` further along the straight than the odometry put
+        them: its sense points, and its stop or turn, move with them."""
+        self.next_sense_m += delta_m
+        if self.stop_m is not None:
+            self.stop_m += delta_m
+        if self.turn_m is not None:
+            self.turn_m += delta_m
 
     def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
         odo, cfg = m.odometry, m.config

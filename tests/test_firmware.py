@@ -18,6 +18,7 @@ from controllers.firmware import (
     FAILED,
     IDLE,
     RACE,
+    RETURN,
     ROTATE,
     SPEEDRUN,
     WAIT,
@@ -495,3 +496,30 @@ def test_an_opening_seen_on_no_evidence_is_turned_into_from_a_stop():
         assert firmware.telemetry().goal_found
     assert slowest[False] > 0.2  # m/s: with votes it turns at speed
     assert slowest[True] < 0.01  # it stops and turns in place
+
+
+def test_the_front_ranging_of_a_known_wall_ahead_takes_an_along_error_out():
+    """A corridor of four cells. Back at rest in the goal, the mouse is moved 45 mm on
+    (as a turn may leave it, unknown to its odometry). Driving home, the front sensor
+    ranges the start cell's far wall, which it knows: the cells are moved along the
+    straight to within the deadband (a tenth of a cell, 18 mm), so the start cell is
+    entered where its sense point truly is, not 45 mm early."""
+    from mousesim.maze import NORTH, SOUTH
+
+    def walls(c, d):
+        return not ((d == NORTH and c[1] < 3) or (d == SOUTH and c[1] > 0))
+    maze = Maze.from_cell_walls(1, 4, walls, start=(0, 0), goals=((0, 3),))
+    firmware = firmware_for(maze)
+    mouse = KinematicMouse(maze)
+    readings, moved, entered_at = mouse.readings(), False, None
+    sense_offset_m = firmware.sensing.sense_offset_m
+    while mouse.t < 30 and entered_at is None:
+        t = firmware.telemetry()
+        if t.phase == RETURN and not moved:
+            mouse.y, moved = mouse.y - 0.045, True  # 45 mm on, facing south
+        command = firmware.loop(readings)
+        if moved and firmware.odometry.cell == (0, 0):
+            entered_at = mouse.y
+        readings = mouse.step(command)
+    assert firmware.along_resyncs >= 1
+    assert entered_at == pytest.approx(CELL - sense_offset_m, abs=0.1 * CELL + 0.004)
