@@ -30,8 +30,10 @@ from _common import BENCHMARKS, OUT, SHARED, generated, machine, solvable, write
 
 from mousesim import batch  # noqa: E402
 from mousesim.batch import pct  # noqa: E402
-from mousesim.runner import MissionConfig, load_config  # noqa: E402
-from mousesim.worlds import DEFAULT_WORLD  # noqa: E402
+from mousesim.config import from_tables  # noqa: E402
+from mousesim.runner import TABLES, MissionConfig, load_config  # noqa: E402
+from mousesim.sim import SimConfig  # noqa: E402
+from mousesim.worlds import DEFAULT_WORLD, merged, world_tables  # noqa: E402
 
 
 def _sim(**changes):
@@ -41,6 +43,25 @@ def _sim(**changes):
 def _tof(**changes):
     return {"tof": changes}
 
+
+def _twice(tables: dict) -> dict:
+    """Each imperfection of a world's ``tables`` at twice its level; the cone's ray
+    count and the latency switch are not levels and stay."""
+    out = {}
+    for key, value in tables.items():
+        if isinstance(value, dict):
+            out[key] = _twice(value)
+        elif isinstance(value, float):
+            out[key] = 2 * value
+        else:
+            out[key] = value
+    return out
+
+
+CONTEST_X2 = merged(_twice(world_tables("contest")), {"sim": {
+    "motor_mismatch": 2 * SimConfig.motor_mismatch, "tof": {"noise_scale": 2.0}}})
+"""The contest world with every imperfection twice as large, the motors' mismatch and
+the parts' noise (on in every world) included."""
 
 SETTINGS: dict[str, tuple[dict, int]] = {
     # name: (changes to [sim] / [sim.tof], seed)
@@ -60,11 +81,15 @@ SETTINGS: dict[str, tuple[dict, int]] = {
     "seed 2": ({}, 2),
     "seed 3": ({}, 3),
     **{f"contest world, seed {seed}": ({"world": "contest"}, seed) for seed in range(10)},
+    "contest world x2, seed 0": ({"tables": CONTEST_X2}, 0),
 }
 
 
 def config_for(changes: dict) -> MissionConfig:
-    base = load_config(None, changes.get("world", DEFAULT_WORLD))
+    if "tables" in changes:
+        base = MissionConfig(**from_tables(changes["tables"], TABLES))
+    else:
+        base = load_config(None, changes.get("world", DEFAULT_WORLD))
     sim_changes = dict(changes.get("sim", {}))
     tof = dataclasses.replace(base.sim.tof, **changes.get("tof", {}))
     return dataclasses.replace(base, sim=dataclasses.replace(base.sim, tof=tof, **sim_changes))
