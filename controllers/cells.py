@@ -295,4 +295,5 @@ class CellDriver:
             cell=self._cell_at(0) or odo.cell, heading_rad=odo.theta,
             lateral_m=odo.lateral.offset_m, walls=self.walls.snapshot(),
             visited=self.walls.visited_snapshot(), pid_wall=steering.wall_pid.snapshot(),
-            pid_encoder=steering.enc_pid.snapshot(), strategy="mms", oled=oled)
+            pid_encoder=steering.enc_pid.snapshot(), strategy="mms", oled=oled,
+            pose=odo.pose())

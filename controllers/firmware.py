@@ -286,7 +286,7 @@ class MouseFirmware:
         shift = min(errors, key=abs)
         errors.clear()
         last_sense_m = straight.next_sense_m - self.config.geometry.cell_m
-        straight.shift_cells(min(shift, travelled - last_sense_m))
+        straight.shift_cells(self.odometry, min(shift, travelled - last_sense_m))
         self.along_resyncs += 1
 
     def _front_wall_error(self, front_mm: int, straight: Straight,
@@ -523,4 +523,4 @@ class MouseFirmware:
             self.walls.visited_snapshot(), planner.flood_snapshot(),
             steering.wall_pid.snapshot(), steering.enc_pid.snapshot(), planner.planned_path,
             self.config.strategy, planner.leg_index, planner.proof_given_up,
-            planner.turn_log_snapshot(), self.message, self._oled)
+            planner.turn_log_snapshot(), self.message, self._oled, odo.pose())

@@ -128,6 +128,9 @@ class Telemetry(NamedTuple):
     """The firmware's last word (NO PATH, LOST, press SW41, speedrun done)."""
     oled: tuple[str, ...] = ()
     """The OLED's lines as of the last loop."""
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Where the firmware believes the mouse is: x, y in the maze frame (m, from the
+    maze's south-west corner) and the heading (rad, 0 east, anticlockwise)."""
 
 
 class Firmware(Protocol):

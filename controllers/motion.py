@@ -125,12 +125,14 @@ class Straight:
         if not rolling:
             m.speed_window.clear()
         self.ref = odo.encoders
+        odo.place_along(ahead + self.from_m)
         odo.lateral.start_straight()
         m.steering.start_straight()
 
-    def shift_cells(self, delta_m: float) -> None:
+    def shift_cells(self, odometry: Odometry, delta_m: float) -> None:
         """The cells lie ``delta_m`` further along the straight than the odometry put
         them: its sense points, and its stop or turn, move with them."""
+        odometry.move_along(-delta_m)
         self.next_sense_m += delta_m
         if self.stop_m is not None:
             self.stop_m += delta_m

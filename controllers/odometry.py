@@ -7,6 +7,12 @@ walls the heading drifts back towards the corridor's (``trust_heading``), and
 the :class:`LateralEstimate` keeps the offset from the corridor's centre line,
 ranged from the side walls and dead-reckoned between rangings, so that a turn
 knows how far off the line it starts.
+
+It also keeps where all of that puts the mouse in the maze (:meth:`Odometry.pose`),
+for observers: the position dead-reckoned from the encoders, put where the
+firmware's own beliefs put it whenever it has them (along the straight where a
+straight starts or the front wall moves its cells, across it by the lateral
+estimate). The firmware decides nothing from it.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from collections.abc import Callable
 
 from .config import LATERAL_DEAD_RECKON_CELLS, LATERAL_LIMIT_CELLS, Geometry
 from .hal import Readings
-from .wallmap import Cell
+from .wallmap import DELTAS, Cell
 
 MS_PER_S = 1000
 
@@ -41,6 +47,11 @@ class Odometry:
         self.heading = geometry.start_heading
         """The cardinal direction faced: 0 north, 1 east, 2 south, 3 west."""
         self.cell: Cell = tuple(geometry.start)
+        self._start_yaw = math.pi / 2 - geometry.start_heading * math.pi / 2
+        """The start heading in the maze frame (rad, 0 east, anticlockwise)."""
+        self.x_m, self.y_m = self._centre(self.cell)
+        """Where the mouse believes it is in the maze frame (m, from the south-west
+        corner); see :meth:`pose`."""
         self.lateral = LateralEstimate(LATERAL_LIMIT_CELLS * geometry.cell_m,
                                        LATERAL_DEAD_RECKON_CELLS * geometry.cell_m,
                                        self.heading_error)
@@ -55,8 +66,16 @@ class Odometry:
             encoders = (readings.encoders[0] * left_scale, readings.encoders[1] * right_scale)
         d_left = encoders[0] - self.encoders[0]
         d_right = encoders[1] - self.encoders[1]
-        self.theta = self.theta + (d_right - d_left) / 2 / self.counts_per_rad
+        theta = self.theta
+        self.theta = theta + (d_right - d_left) / 2 / self.counts_per_rad
         self.encoders = encoders
+        if self.lateral.offset_m is not None:
+            self.x_m, self.y_m = self._across(self.lateral.offset_m)
+        if d_left or d_right:
+            moved = (d_left + d_right) / 2 * self.m_per_count
+            yaw = self._start_yaw + (theta + self.theta) / 2
+            self.x_m += moved * math.cos(yaw)
+            self.y_m += moved * math.sin(yaw)
 
     def travelled(self, ref: tuple[int, int]) -> float:
         """Metres driven (the axle's midpoint) since the counts were ``ref``."""
@@ -78,6 +97,44 @@ class Odometry:
         """Take ``share`` of the heading's error out: the walls say it faces the corridor."""
         cardinal = self.cardinal(self.heading)
         self.theta += share * (cardinal - self.theta)
+
+    def _centre(self, cell: Cell) -> tuple[float, float]:
+        cell_m = self.geometry.cell_m
+        return (cell[0] + 0.5) * cell_m, (cell[1] + 0.5) * cell_m
+
+    def _across(self, left_of_line_m: float) -> tuple[float, float]:
+        """The believed position moved onto the line ``left_of_line_m`` left of the
+        corridor's centre line (the one through the cell, along the cardinal heading)."""
+        cx, cy = self._centre(self.cell)
+        heading = self.heading
+        if heading % 2 == 0:  # north or south: the line is x = cx, left of north is west
+            return cx + (-left_of_line_m if heading == 0 else left_of_line_m), self.y_m
+        return self.x_m, cy + (left_of_line_m if heading == 1 else -left_of_line_m)
+
+    def place_along(self, past_centre_m: float) -> None:
+        """The firmware puts the mouse ``past_centre_m`` past the centre of its cell, along
+        the cardinal heading (a straight starts there)."""
+        cx, cy = self._centre(self.cell)
+        dx, dy = DELTAS[self.heading]
+        if dx:
+            self.x_m = cx + dx * past_centre_m
+        else:
+            self.y_m = cy + dy * past_centre_m
+
+    def move_along(self, delta_m: float) -> None:
+        """The firmware now puts the mouse ``delta_m`` further along the cardinal heading."""
+        dx, dy = DELTAS[self.heading]
+        self.x_m += dx * delta_m
+        self.y_m += dy * delta_m
+
+    def pose(self) -> tuple[float, float, float]:
+        """Where the firmware believes the mouse is: x and y in the maze frame (m, from
+        the south-west corner, cell (0, 0) there) and the heading (rad, 0 east,
+        anticlockwise, not wrapped), the lateral estimate's offset taken when known."""
+        x, y = self.x_m, self.y_m
+        if self.lateral.offset_m is not None:
+            x, y = self._across(self.lateral.offset_m)
+        return x, y, self._start_yaw + self.theta
 
     def turned(self, turn: int) -> None:
         """A turn ended: 1 right, 2 around, 3 left (quarter turns clockwise)."""

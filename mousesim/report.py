@@ -24,6 +24,7 @@ def format_summary(report: dict) -> str:
                     f"{explore['cells_visited']} cells, {_fmt(explore['distance_m'], ' m', 2)}"),
         ("speedrun", f"{_fmt(speedrun['sim_time_s'], ' s', 2)}, "
                      f"{max(len(speedrun['path']) - 1, 0)} cell moves, "
+                     f"{_fmt(speedrun.get('distance_m'), ' m', 2)}, "
                      f"top speed {_fmt(speedrun['max_speed_mps'], ' m/s', 2)}, "
                      f"goal {'reached' if speedrun['reached_goal'] else 'not reached'}"),
         ("touches", str(report["touches"])),

@@ -172,8 +172,9 @@ class Mission:
         self._speedrun_end_s: float | None = None
         self._wait_since: float | None = None
         self._steps = 0
-        self._distance = 0.0
         self._explore_distance = 0.0
+        self._speedrun_start_m = 0.0
+        self._speedrun_distance: float | None = None
         self._visited: set = set()
         self._speedrun_path: list = []
         self._max_speed = 0.0
@@ -189,7 +190,7 @@ class Mission:
         limit = self.config.run.time_limit_s
         wall_start = time.perf_counter()
         truth = sim.truth()
-        cell, position = truth.cell, (truth.x, truth.y)
+        cell = truth.cell
         self._visited.add(cell)
         readings = sim.readings()
         if self.observer:
@@ -205,10 +206,7 @@ class Mission:
                     self.phase = FAILED
                     break
                 readings = sim.step(command)
-                x, y = sim.position()
-                self._distance += math.hypot(x - position[0], y - position[1])
-                position = (x, y)
-                here = sim.cell_at(x, y)
+                here = sim.cell_at(*sim.position())
                 if here != cell:
                     cell = here
                     self._on_cell(cell)
@@ -249,6 +247,7 @@ class Mission:
             if cell in self.maze.goals and not self._reached_goal:
                 self._reached_goal = True
                 self._speedrun_end_s = self.sim.time_s
+                self._speedrun_distance = self.sim.distance_m - self._speedrun_start_m
 
     def _on_phase(self, telemetry: Telemetry, now: float) -> None:
         sim = self.sim
@@ -262,7 +261,7 @@ class Mission:
             if phase == WAIT:
                 self.phase = WAIT
                 self._explore_end_s = now
-                self._explore_distance = self._distance
+                self._explore_distance = sim.distance_m
                 self._wait_since = now
             else:
                 self.phase = phase
@@ -272,6 +271,7 @@ class Mission:
             if phase == RACE:
                 self.phase = RACE
                 self._speedrun_start_s = now
+                self._speedrun_start_m = sim.distance_m
                 self._speedrun_path = [sim.truth().cell]
         elif self.phase == RACE:
             self._max_speed = max(self._max_speed, sim.truth().speed)
@@ -304,12 +304,14 @@ class Mission:
                 "steps": self._steps,
                 "cells_visited": len(self._visited),
                 "distance_m": round(self._explore_distance if self._explore_end_s is not None
-                                    else self._distance, 4),
+                                    else sim.distance_m, 4),
             },
             "speedrun": {
                 "sim_time_s": speedrun_time,
                 "path": [list(c) for c in self._speedrun_path],
                 "reached_goal": self._reached_goal,
+                "distance_m": (None if self._speedrun_distance is None
+                               else round(self._speedrun_distance, 4)),
                 "max_speed_mps": round(self._max_speed, 4),
             },
             # proven: the contest's time ran short and the mouse went home unproven

@@ -332,7 +332,11 @@ class Simulator:
         for name, value in world.reflectance.items():
             self._reflectance[model.geom(name).id] = value
 
+        self.distance_m = 0.0
+        """How far the mouse has driven (m, ground truth, summed over control periods)."""
         self.touches = 0
+        self.touch_log: list[tuple[float, float, float]] = []
+        """Where each touch began: the time (s) and the first wall contact's x, y (m)."""
         self._last_touch_s = -math.inf
         self.button_until_s = -1.0
         self.physics_steps = 0
@@ -393,8 +397,11 @@ class Simulator:
         sag = self._supply(pwm)
         ctrl[left] = sag * scale[0] * pwm[0]
         ctrl[right] = sag * scale[1] * pwm[1]
+        x, y = self.position()
         mujoco.mj_step(self.model, self.data, self.config.steps_per_control)
         self.physics_steps += self.config.steps_per_control
+        q = self.data.qpos
+        self.distance_m += math.hypot(q[self._root_qpos] - x, q[self._root_qpos + 1] - y)
         self._check_warnings()
         self._count_touch()
         self._update_tof()
@@ -466,7 +473,23 @@ class Simulator:
         if touching:
             if self.time_s - self._last_touch_s > self.TOUCH_GAP_S:
                 self.touches += 1
+                self.touch_log.append((self.time_s, *self._wall_contact_xy(contacts)))
             self._last_touch_s = self.time_s
+
+    def _wall_contact_xy(self, contacts: int) -> tuple[float, float]:
+        """Where the first contact with a wall or post is (m, maze frame)."""
+        contact, walls = self.data.contact, self._wall_geoms
+        for i, (geom1, geom2) in enumerate(contact.geom[:contacts].tolist()):
+            if geom1 in walls or geom2 in walls:
+                return float(contact.pos[i][0]), float(contact.pos[i][1])
+        raise AssertionError("no wall contact among the touching ones")
+
+    @property
+    def motor_volts(self) -> tuple[float, float]:
+        """The voltage across each motor (left, right) this period (V, sign = direction):
+        the supply under load times the duty and the motor's factor."""
+        ctrl, (left, right) = self.data.ctrl, self._actuators
+        return float(ctrl[left]), float(ctrl[right])
 
     # -- ToF -----------------------------------------------------------------
 

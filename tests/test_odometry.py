@@ -87,3 +87,38 @@ def test_a_turn_turns_the_offset_into_distance_along_the_new_corridor(turn, ahea
     assert odo.lateral.offset_m is None  # forgotten: the new corridor has its own line
     odo.lateral.offset_m = 0.5  # beyond any real offset: clipped to 0.2 cells
     assert abs(odo.lateral.ahead_after_turn(turn)) <= 0.2 * GEO.cell_m + 1e-12
+
+
+def test_the_believed_pose_is_dead_reckoned_and_put_where_the_firmware_puts_it():
+    odo = Odometry(GEO)  # at the centre of (0, 0), facing north
+    cell = GEO.cell_m
+    assert odo.pose() == pytest.approx((cell / 2, cell / 2, math.pi / 2))
+    odo.update(readings(10, 1000, 1000))  # straight on: north by the counts
+    assert odo.pose() == pytest.approx((cell / 2, cell / 2 + 1000 * M_PER_COUNT, math.pi / 2))
+    # a quarter turn right in place: the heading turns, the position stays
+    quarter = round(math.pi / 2 * 0.037 / M_PER_COUNT)
+    odo.update(readings(20, 1000 + quarter, 1000 - quarter))
+    x, y, yaw = odo.pose()
+    assert (x, y) == pytest.approx((cell / 2, cell / 2 + 1000 * M_PER_COUNT))
+    assert yaw == pytest.approx(quarter * M_PER_COUNT / 0.037 * -1 + math.pi / 2)
+    odo.turned(1)
+    odo.cell = (0, 1)
+    # the firmware starts a straight 10 mm past the centre of (0, 1), 4 mm left of its
+    # line (north of it, facing east), and the front wall then moves the cells 3 mm on
+    odo.place_along(0.010)
+    odo.lateral.range(0.004, both_walls=True)
+    odo.move_along(-0.003)
+    x, y, _ = odo.pose()
+    assert (x, y) == pytest.approx((cell / 2 + 0.007, 1.5 * cell + 0.004))
+    # on east by the counts, the heading a little left of east: y grows by the lateral
+    # estimate's own dead reckoning, x by the counts
+    odo.theta = odo.cardinal(1) + 0.01
+    odo.lateral.start_straight()
+    before = odo.encoders
+    odo.update(readings(30, before[0] + 2000, before[1] + 2000))
+    odo.lateral.dead_reckon(odo.travelled(before))
+    moved = 2000 * M_PER_COUNT
+    x, y, yaw = odo.pose()
+    assert x == pytest.approx(cell / 2 + 0.007 + moved * math.cos(0.01))
+    assert y == pytest.approx(1.5 * cell + 0.004 + moved * math.sin(0.01))
+    assert yaw == pytest.approx(0.01)

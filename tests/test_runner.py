@@ -38,6 +38,10 @@ def test_small_mission_succeeds_with_a_shortest_speedrun(small_report):
         assert tuple(b) in SMALL.neighbours(tuple(a))
     assert report["speedrun"]["reached_goal"]
     assert 0.2 < report["speedrun"]["max_speed_mps"] < 1.6
+    # from the start cell's centre to the goal's edge: half a cell short of the path's
+    # cells, less what the smooth turns cut off their corners
+    moves = len(path) - 1
+    assert 0.85 * (moves - 0.5) * 0.18 < report["speedrun"]["distance_m"] < (moves - 0.5) * 0.18
     explore = report["explore"]
     assert explore["steps"] >= 2 * SMALL.shortest_path_length()  # there and back at least
     # every cell move is at least a cell of distance, give or take the turns' slack
@@ -54,7 +58,7 @@ def test_report_fields(small_report):
     assert set(small_report["explore"]) == {"sim_time_s", "steps", "cells_visited", "distance_m"}
     assert small_report["proof_given_up"] is False
     assert set(small_report["speedrun"]) == {"sim_time_s", "path", "reached_goal",
-                                             "max_speed_mps"}
+                                             "distance_m", "max_speed_mps"}
 
 
 def test_same_seed_same_run():

@@ -14,7 +14,6 @@ recording.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -69,8 +68,7 @@ class MmsSession:
         self.commands = self.invalid = self.crashes = 0
         self.reached_goal = False
         self.failure: str | None = None
-        self.max_speed = self.distance_m = 0.0
-        self._position = self.sim.position()
+        self.max_speed = 0.0
         self._wall_start = time.perf_counter()
         self.readings = self.sim.readings()
         self._program_log: deque[str] = deque()
@@ -173,7 +171,6 @@ class MmsSession:
         self.stats.end_unfinished_run()
         self.sim.reset()
         self.driver.reset_to(self.start_position, 2 * self.driver.config.geometry.start_heading)
-        self._position = self.sim.position()
         self._stand(SETTLE_S)
         return ACK
 
@@ -211,10 +208,7 @@ class MmsSession:
         except PhysicsWarning as error:
             self.failure = f"physics: {error}"
             raise StopSession(self.failure) from None
-        x, y = self.sim.position()
-        self.distance_m += math.hypot(x - self._position[0], y - self._position[1])
-        self._position = (x, y)
-        if not self.reached_goal and self.sim.cell_at(x, y) in self.maze.goals:
+        if not self.reached_goal and self.sim.cell_at(*self.sim.position()) in self.maze.goals:
             self.reached_goal = True
         self.max_speed = max(self.max_speed, abs(self.sim.truth().speed))
         if self.observer:
@@ -329,7 +323,7 @@ class MmsSession:
             "invalid_commands": self.invalid,
             "stats": self.stats.as_dict(),
             "sensed_wall_errors": wall_map_errors(telemetry.walls, self.maze, telemetry.visited),
-            "distance_m": round(self.distance_m, 4),
+            "distance_m": round(self.sim.distance_m, 4),
             "max_speed_mps": round(self.max_speed, 4),
             "sim_time_s": round(t, 4),
             "wall_time_s": round(wall, 3),
