@@ -220,16 +220,15 @@ def cmd_run(args) -> int:
     maze = _mission_maze(args)
     config = _with_time_limit(load_config(args.config, args.world), args.time_limit)
     output.check({"--json": args.json, "--rrd": args.rrd}, (args.maze, args.config))
-    if args.spawn:
-        _check_display()
+    spawn = args.spawn and _viewer_can_start(recording=args.rrd)
     observer = None
-    if args.rrd or args.spawn:
+    if args.rrd or spawn:
         from viz.recorder import Recorder
 
         if not 0 < args.rrd_rate <= MAX_RRD_RATE_HZ:
             raise UsageError(f"--rrd-rate must be within 0..{MAX_RRD_RATE_HZ:g}, "
                              f"not {args.rrd_rate}")
-        observer = Recorder(args.rrd, spawn=args.spawn, rate_hz=args.rrd_rate)
+        observer = Recorder(args.rrd, spawn=spawn, rate_hz=args.rrd_rate)
     try:
         mission = Mission(maze, config, seed=args.seed or 0, strategy=args.strategy,
                           observer=observer)
@@ -245,15 +244,46 @@ def cmd_run(args) -> int:
     return _finish_run(args.json, report, format_summary(report), interrupted)
 
 
-def _check_display() -> None:
-    """``--spawn`` starts the Rerun viewer, a window: refuse it where none can open."""
+def _viewer_can_start(recording: str | None) -> bool:
+    """``--spawn`` starts the Rerun viewer, a window. Where none can open (no display, no
+    viewer installed) say so in one line: with ``--rrd`` the run goes on and writes
+    the file; without, there is nothing to do and it is a usage error."""
     import os
+    import shutil
 
+    missing = None
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                  or os.environ.get("WAYLAND_DISPLAY")):
-        raise UsageError("--spawn needs a display for the Rerun viewer, and this session has "
-                         "none (DISPLAY and WAYLAND_DISPLAY are unset): write --rrd FILE "
-                         "and open it with 'rerun FILE' where there is one")
+        missing = "a display (DISPLAY and WAYLAND_DISPLAY are unset)"
+    elif shutil.which("rerun") is None:
+        missing = "the Rerun viewer ('rerun' is not on PATH)"
+    if missing is None:
+        return True
+    if recording is None:
+        raise UsageError(f"--spawn needs {missing}: write --rrd FILE and open it with "
+                         "'rerun FILE' where there is one")
+    print(f"mousesim: no live viewer: --spawn needs {missing}; writing {recording} only",
+          file=sys.stderr)
+    return False
+
+
+def cmd_compare(args) -> int:
+    from viz.compare import compare, format_reports
+
+    if args.output is None and not args.spawn:
+        raise UsageError("compare: say where to write the comparison (-o FILE.rrd) or "
+                         "--spawn a viewer")
+    paths = [Path(p) for p in args.recordings]
+    output.check({"-o": args.output}, tuple(paths))
+    if args.labels is not None and len(args.labels) != len(paths):
+        raise UsageError(f"--labels: one per recording ({len(paths)}), not {len(args.labels)}")
+    spawn = args.spawn and _viewer_can_start(recording=args.output)
+    names, reports = compare(paths, None if args.output is None else Path(args.output),
+                             labels=args.labels, spawn=spawn)
+    print(format_reports(names, reports))
+    if args.output:
+        print(f"wrote {args.output}: open it with 'rerun {args.output}'")
+    return 0
 
 
 def _write_report(path: str | None, report: dict) -> None:
@@ -512,6 +542,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="poses and plots per simulated second in the recording (default 50)")
     _add_world(p)
     p.set_defaults(func=cmd_run, holds_signals=True)
+
+    p = commands.add_parser(
+        "compare", help="two recordings as one: plots overlaid, maps side by side",
+        description="Put two recordings of runs (written by run --rrd) into one: each "
+                    "run's entities under its label, the speed, pose error, PWM and ToF "
+                    "plots of both overlaid on one timeline, the maps side by side, the "
+                    "speed profiles on one plot; the reports printed side by side.")
+    p.add_argument("recordings", nargs=2, metavar="RUN.rrd")
+    p.add_argument("-o", "--output", help="write the comparison here (a .rrd file)")
+    p.add_argument("--labels", type=lambda text: text.split(","), metavar="A,B",
+                   help="the runs' names in the comparison (default: the files' names)")
+    p.add_argument("--spawn", action="store_true", help="show it in a live Rerun viewer")
+    p.set_defaults(func=cmd_compare)
 
     p = commands.add_parser(
         "mms", help="run a program written for mms (any language) on the physical mouse",

@@ -175,3 +175,14 @@ def test_spawn_without_a_display_is_refused_before_the_run(tmp_path, monkeypatch
     result = cli("run", "--seed", 1, "--size", "5x5", "--spawn", "--json", tmp_path / "r.json")
     assert result.returncode == 2 and "--spawn needs a display" in result.stderr
     assert result.stderr.count("\n") == 1 and not (tmp_path / "r.json").exists()
+
+
+def test_spawn_without_a_display_still_writes_the_recording_asked_for(tmp_path, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    rrd = tmp_path / "r.rrd"
+    result = cli("run", "--seed", 1, "--size", "5x5", "--spawn", "--rrd", rrd,
+                 "--time-limit", 3)
+    assert "no live viewer: --spawn needs a display" in result.stderr
+    assert result.stderr.count("\n") == 1, result.stderr  # one line, no traceback
+    assert rrd.stat().st_size > 0
