@@ -47,6 +47,8 @@ from controllers.hal import RACE, UNREACHABLE
 from mousesim import output
 
 TIMELINE = "sim_time"
+APPLICATION_ID = "mousesim"
+"""The recordings' application: a saved layout (.rbl) applies to the recordings of its own."""
 FLUSH_SAMPLES = 250
 """Live samples buffered before they are sent as columns (5 s at 50 Hz), with the
 changes since the last send."""
@@ -69,8 +71,8 @@ MARKER_CELLS, ARROW_CELLS = 0.12, 0.35
 """The map's mouse markers: the dot's radius and the heading arrow's length, in cells."""
 GRID_SPEED_MPS = 0.2
 """The speed profile's horizontal grid lines, every this many m/s."""
-GRID_LABEL_OFFSET_M = 0.15
-"""Their labels, this far left of the start."""
+GRID_LABEL_OFFSET_M, GRID_LABEL_RISE_MPS = 0.15, 0.04
+"""Their labels: this far right of the start, this much above their lines."""
 MM_PER_M = 1000.0
 SITE_Z_AXIS = [2, 5, 8]
 """A site's +z axis (a ToF sensor's beam) in its row-major rotation matrix."""
@@ -204,7 +206,7 @@ class Recorder:
     """
 
     def __init__(self, path: str | Path | None = None, *, spawn: bool = False,
-                 rate_hz: float = 50.0, application_id: str = "mousesim"):
+                 rate_hz: float = 50.0, application_id: str = APPLICATION_ID):
         if rate_hz <= 0:
             raise ValueError(f"rate_hz must be positive, not {rate_hz}")
         self.path = None if path is None else Path(path)
@@ -632,9 +634,12 @@ class Recorder:
         levels = np.arange(0.0, top + GRID_SPEED_MPS, GRID_SPEED_MPS)
         self.rec.log("speedrun/grid", rr.LineStrips2D(
             [[[0.0, v], [end, v]] for v in levels], colors=[[70, 70, 70]], radii=0.001))
-        self.rec.log("speedrun/grid/labels", rr.Points2D(  # at the left, off the curve
-            [[-GRID_LABEL_OFFSET_M, v] for v in levels], radii=0.001, colors=[[150, 150, 150]],
-            labels=[f"{v:.1f} m/s" for v in levels], show_labels=True))
+        # each label just above its line, inside the plot's left edge (the view's bounds
+        # are the data's: a label centred on the edge would be cut in half)
+        self.rec.log("speedrun/grid/labels", rr.Points2D(
+            [[GRID_LABEL_OFFSET_M, v + GRID_LABEL_RISE_MPS] for v in levels], radii=0.001,
+            colors=[[150, 150, 150]], labels=[f"{v:.1f} m/s" for v in levels],
+            show_labels=True))
 
 MMS_COLORS = {
     "k": [0, 0, 0], "b": [40, 80, 230], "a": [128, 128, 128], "c": [0, 200, 220],
