@@ -22,7 +22,7 @@ def test_bad_arguments_and_a_missing_recording(tmp_path, capsys):
     assert screenshot.main([str(tmp_path / "run.rrd")]) == 2
     assert "usage" in capsys.readouterr().err
     assert screenshot.main([str(tmp_path / "run.rrd"), str(tmp_path / "x.png"), "late"]) == 2
-    assert "must be a number" in capsys.readouterr().err
+    assert "invalid float value" in capsys.readouterr().err
     assert screenshot.main([str(tmp_path / "run.rrd"), str(tmp_path / "x.png")]) == 1
     assert "no such recording" in capsys.readouterr().err
 
