@@ -41,17 +41,27 @@ def closed_loop_ratio(maze) -> tuple[float, float, float]:
     return closed / seconds, raw / seconds, raw / closed
 
 
-def recording_overhead(maze) -> tuple[float, float]:
-    """Wall time of the same run without and with the recorder (default rate)."""
+RECORDING_REPEATS = 7
+
+
+def recording_overhead(maze) -> dict[str, tuple[float, float]]:
+    """Wall and CPU time (the recorder's own threads included) of the same run without
+    and with the recorder (default rate), the two interleaved so that the machine's
+    load drifts alike for both: medians by clock."""
     from viz.recorder import Recorder
 
     config = MissionConfig(run=RunConfig(time_limit_s=60.0))
-    plain = median_time(lambda: Mission(maze, config, seed=1).run(), 5)
+    times = {"wall": ([], []), "cpu": ([], [])}
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "run.rrd"
-        with_rrd = median_time(lambda: Mission(maze, config, seed=1,
-                                          observer=Recorder(path)).run(), 5)
-    return plain, with_rrd
+        for _ in range(RECORDING_REPEATS):
+            for recorded, observer in ((0, lambda: None), (1, lambda: Recorder(path))):
+                wall, cpu = time.perf_counter(), time.process_time()
+                Mission(maze, config, seed=1, observer=observer()).run()
+                times["wall"][recorded].append(time.perf_counter() - wall)
+                times["cpu"][recorded].append(time.process_time() - cpu)
+    return {clock: (statistics.median(plain), statistics.median(with_rrd))
+            for clock, (plain, with_rrd) in times.items()}
 
 
 def world_cost(maze, repeats: int = 3) -> tuple[float, float]:
@@ -110,9 +120,10 @@ def main() -> None:
         f"| closed loop / raw `mj_step` throughput | {ratio:.2f} (aim: 0.5 or more) |",
         f"| 16x16 mission (AAMC15Maze, proven), wall time on one core | {mission:.1f} s "
         "(aim: 15 s or less) |",
-        f"| 60 s of the same mission without / with the Rerun recorder (50 Hz) | "
-        f"{recorded[0]:.2f} s / {recorded[1]:.2f} s: "
-        f"+{100 * (recorded[1] / recorded[0] - 1):.0f}% (aim: 25% or less) |",
+        *[f"| 60 s of the same mission without / with the Rerun recorder (50 Hz), "
+          f"{clock} time, interleaved | {plain:.2f} s / {with_rrd:.2f} s: "
+          f"{100 * (with_rrd / plain - 1):+.0f}% (aim: 25% or less) |"
+          for clock, (plain, with_rrd) in recorded.items()],
         f"| optimistic floodfill, 16x16 / 32x32 | {floods[16] * 1e3:.2f} ms / "
         f"{floods[32] * 1e3:.2f} ms |",
         f"| world build, 16x16 / 32x32 | {build[16] * 1e3:.1f} ms / {build[32] * 1e3:.1f} ms |",

@@ -41,7 +41,6 @@ EXPECTED = {
     "/world/trail": "rerun.archetypes.LineStrips3D",
     "/world/tof": "rerun.archetypes.LineStrips3D",
     "/world/maze/posts": "rerun.archetypes.Boxes3D",
-    "/world/believed_mouse": "rerun.archetypes.Arrows3D",
     "/mouse/motors/pwm": "rerun.archetypes.Scalars",
     "/mouse/motors/voltage": "rerun.archetypes.Scalars",
     "/mouse/motors/current": "rerun.archetypes.Scalars",

@@ -5,7 +5,6 @@ Entity paths mirror the world:
 - ``world/maze/walls``, ``world/maze/posts`` (every lattice point's post),
   ``world/maze/floor`` (static boxes, to scale);
 - ``world/mouse`` (ground-truth pose), ``world/mouse/body`` (a box),
-  ``world/believed_mouse`` (the firmware's pose, an arrow along its heading),
   ``world/trail`` (the path driven, growing with time), ``world/touches``;
 - ``world/tof``: each ToF ray from its sensor, as long as its reading;
 - ``mouse/tof`` (mm, one series per sensor; a gap where a part reads out of range),
@@ -28,9 +27,9 @@ Entity paths mirror the world:
   ``speedrun/grid`` its scale;
 - ``mission/phase`` (text log), ``mission/report`` (the final run report).
 
-Timeline ``sim_time`` (a duration) for live data; poses and plots at
-``rate_hz``, buffered and sent as columns, states and walls at every change;
-static data once. Everything of the firmware comes from its telemetry.
+Timeline ``sim_time`` (a duration) for live data; plots at ``rate_hz``, poses,
+the trail and the rays at every SPATIAL_EVERY-th sample (and at the end), all
+buffered and sent as columns with the states and walls that changed; static data once. Everything of the firmware comes from its telemetry.
 """
 
 from __future__ import annotations
@@ -52,6 +51,10 @@ APPLICATION_ID = "mousesim"
 FLUSH_SAMPLES = 250
 """Live samples buffered before they are sent as columns (5 s at 50 Hz), with the
 changes since the last send."""
+SPATIAL_EVERY = 2
+"""The poses, the trail and the rays are drawn at every this many samples (25 Hz at the
+default rate, smooth enough to watch), the plots at every sample: the recording's cost
+is in its rows."""
 LIVE_FLUSH_SAMPLES = 25
 """The same for a live viewer, which should not lag by seconds."""
 PID_TERMS = ["error", "p", "i", "d", "output"]
@@ -225,6 +228,7 @@ class Recorder:
         self._touches = 0
         self._last_position = None
         self._latest = None
+        self._samples_taken = 0
         """The last period's telemetry, readings and command."""
         self._samples: list[tuple] = []
         self._now = 0.0
@@ -286,7 +290,7 @@ class Recorder:
         if self._closed:
             return
         if self._latest is not None and self._next_sample - self.period_s < self._now - 1e-9:
-            self._sample(self.sim, *self._latest)  # the end, whatever the rate
+            self._sample(self.sim, *self._latest, last=True)  # the end, whatever the rate
         self._flush_samples()
         self._time(report.get("sim_time_s") or 0.0)
         if "speedrun" in report:  # a mission's (an mms run has none)
@@ -355,8 +359,6 @@ class Recorder:
                 static=True)
             log(entity, rr.Arrows2D.from_fields(radii=c * MARKER_CELLS / 4, colors=color),
                 static=True)
-        log("world/believed_mouse", rr.Arrows3D.from_fields(colors=BELIEF, radii=0.002),
-            static=True)
         log("world/trail", rr.LineStrips3D.from_fields(colors=TRUTH, radii=0.0015), static=True)
         log("map/trail", rr.LineStrips2D.from_fields(colors=TRUTH, radii=c * 0.01), static=True)
         log("world/tof", rr.LineStrips3D.from_fields(radii=0.0015), static=True)
@@ -489,7 +491,7 @@ class Recorder:
 
     # -- live ----------------------------------------------------------------------------
 
-    def _sample(self, sim, telemetry, readings, command) -> None:
+    def _sample(self, sim, telemetry, readings, command, last: bool = False) -> None:
         """Buffer one sample of the live data, as read (the arithmetic is done on the
         columns); sent every FLUSH_SAMPLES.
 
@@ -499,7 +501,9 @@ class Recorder:
         data = sim.data
         pos = (truth.x, truth.y, data.xpos[self._mouse_body][2])  # x, y as of this period
         tof = readings.tof_mm
-        sample = (sim.time_s, pos, _quat_xyzw(data.xquat[self._mouse_body]), truth.yaw,
+        spatial = last or self._samples_taken % SPATIAL_EVERY == 0
+        self._samples_taken += 1
+        sample = (sim.time_s, spatial, pos, _quat_xyzw(data.xquat[self._mouse_body]), truth.yaw,
                   telemetry.pose, data.site_xpos[self._tof_site_ids],
                   data.site_xmat[self._tof_site_ids][:, SITE_Z_AXIS],
                   [tof[name] for name in self._tof_names], readings.encoders,
@@ -535,8 +539,9 @@ class Recorder:
         samples, self._samples = self._samples, []
         if not samples:
             return
-        (t, position, quaternion, yaw, believed, tof_origin, tof_direction, tof_mm, encoders,
-         wheel_speed, speed, pwm, volts, amps, battery, pid_wall, pid_encoder) = zip(*samples)
+        (t, spatial, position, quaternion, yaw, believed, tof_origin, tof_direction, tof_mm,
+         encoders, wheel_speed, speed, pwm, volts, amps, battery, pid_wall,
+         pid_encoder) = zip(*samples)
         n, k = len(samples), len(self._tof_names)
         times = [rr.TimeColumn(TIMELINE, duration=np.asarray(t))]
         send = self.rec.send_columns
@@ -557,21 +562,20 @@ class Recorder:
                                  (dy * cos - dx * sin) * MM_PER_M,
                                  np.degrees(np.remainder(believed[:, 2] - yaw + math.pi,
                                                          2 * math.pi) - math.pi)))
+        # the poses and rays at the spatial rate
+        drawn = np.asarray(spatial)
+        plots, times = times, [rr.TimeColumn(TIMELINE, duration=np.asarray(t)[drawn])]
+        position, believed, yaw = position[drawn], believed[drawn], yaw[drawn]
+        rays, ray_colors, n = rays[drawn], ray_colors[drawn], int(drawn.sum())
         send("world/mouse", indexes=times, columns=rr.Transform3D.columns(
-            translation=position, quaternion=np.asarray(quaternion)))
+            translation=position, quaternion=np.asarray(quaternion)[drawn]))
         arrow = ARROW_CELLS * self.cell
-        for entity, xy, heading in (("map/mouse", position[:, :2], np.asarray(yaw)),
+        for entity, xy, heading in (("map/mouse", position[:, :2], yaw),
                                     ("map/believed_mouse", believed[:, :2], believed[:, 2])):
             vectors = arrow * np.column_stack((np.cos(heading), np.sin(heading)))
             send(entity, indexes=times, columns=[
                 *rr.Points2D.columns(positions=xy),
                 *rr.Arrows2D.columns(origins=xy, vectors=vectors)])
-        height = np.full((n, 1), position[0, 2])
-        send("world/believed_mouse", indexes=times, columns=rr.Arrows3D.columns(
-            origins=np.hstack((believed[:, :2], height)),
-            vectors=np.hstack((arrow * np.column_stack((np.cos(believed[:, 2]),
-                                                        np.sin(believed[:, 2]))),
-                               np.zeros((n, 1))))))
         ends = position.copy()
         ends[:, 2] = TRAIL_HEIGHT_M
         starts = np.vstack((ends[:1] if self._last_position is None else self._last_position,
@@ -590,7 +594,7 @@ class Recorder:
                                (error, "firmware/pose_error"),
                                (pid_wall, "firmware/pid/wall"),
                                (pid_encoder, "firmware/pid/encoder")):
-            send(entity, indexes=times,
+            send(entity, indexes=plots,
                  columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
         if self._profile:
             self._log_profile()
