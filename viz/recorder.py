@@ -29,7 +29,8 @@ Entity paths mirror the world:
 
 Timeline ``sim_time`` (a duration) for live data; plots at ``rate_hz``, poses,
 the trail and the rays at every SPATIAL_EVERY-th sample (and at the end), all
-buffered and sent as columns with the states and walls that changed; static data once. Everything of the firmware comes from its telemetry.
+buffered and sent as columns with the states and walls that changed; static data
+once. Everything of the firmware comes from its telemetry.
 """
 
 from __future__ import annotations
