@@ -64,7 +64,7 @@ from .hal import (
     Readings,
     Telemetry,
 )
-from .motion import BackOff, Celebration, Motion, Spin, Straight
+from .motion import BackOff, Celebration, Motion, SmoothTurn, Spin, Straight
 from .odometry import Odometry
 from .planner import ARRIVED, Planner
 from .sensing import WallSensing
@@ -74,6 +74,9 @@ from .wallmap import HEADING_NAMES, WallMap, step, wall_key
 __all__ = ["CELEBRATE", "DONE", "DRIVE", "EXPLORE", "FAILED", "IDLE", "PHASES", "RACE",
            "RETURN", "ROTATE", "SPEEDRUN", "SR_DRIVING", "SR_TURNING", "WAIT",
            "FirmwareConfig", "Geometry", "MouseFirmware"]
+
+STALL_WATCHED = (Straight, SmoothTurn, Spin)
+"""The moves the stall watch looks after (a celebration spins in the open goal)."""
 
 
 class MouseFirmware:
@@ -96,6 +99,8 @@ class MouseFirmware:
         self.walls_corrected = 0
         """Side walls a whole pass found otherwise than believed."""
         self.stalls = 0
+        self.turn_stalls = 0
+        """Of the stalls, those in a turn (smooth or in place)."""
         """Times it was blocked driving, and backed off."""
         self._doubtful: dict[tuple[int, int, int], tuple[tuple[int, int], int]] = {}
         """Walls believed on too little evidence (no votes at the sense point), by wall:
@@ -320,15 +325,20 @@ class MouseFirmware:
                 - self.config.geometry.cell_m / 2)
 
     def _watch_for_stall(self, left: int, right: int) -> None:
-        """Driving on a straight and the encoders stand still: it is pushing against a
-        wall it read as open (or a post). Believe a wall at the end of the cell if it
-        is past the centre, and back off to the centre to decide again."""
-        straight, odo = self.motion.current, self.odometry
-        if not isinstance(straight, Straight) or min(left, right) <= self.config.min_pwm:
+        """Driving and the encoders stand still: the mouse is pushing against a wall or a
+        post. On a straight it read the wall ahead as open: believe a wall at the end
+        of the cell if it is past the centre. In a turn (its nose or a corner wedged
+        against a wall it cut too close, or turned into): the turn is given up. Either
+        way it backs off, towards the centre, and decides again."""
+        move, odo = self.motion.current, self.odometry
+        if move.__class__ not in STALL_WATCHED or max(abs(left), abs(right)) <= (
+                self.config.min_pwm) or (move.__class__ is Straight
+                                         and min(left, right) <= self.config.min_pwm):
             self._stall_since = None
             return
         counts = odo.encoders
-        moved = abs((counts[0] - self._stall_counts[0]) + (counts[1] - self._stall_counts[1]))
+        moved = (abs(counts[0] - self._stall_counts[0])
+                 + abs(counts[1] - self._stall_counts[1]))
         if self._stall_since is None or moved / 2 >= STALL_COUNTS:
             self._stall_since, self._stall_counts = odo.t, counts
             return
@@ -337,14 +347,19 @@ class MouseFirmware:
         self._stall_since = None
         self.stalls += 1
         cell_m = self.config.geometry.cell_m
-        travelled = odo.travelled(straight.ref)
-        centre_m = self._centre_m(straight)
-        if travelled > centre_m and self.walls.wall(odo.cell, odo.heading) is not True:
-            self.walls.set_wall(odo.cell, odo.heading, True)
-            self.walls_corrected += 1
+        back_m = BACK_OFF_MIN_CELLS * cell_m
+        if move.__class__ is Straight:
+            travelled = odo.travelled(move.ref)
+            centre_m = self._centre_m(move)
+            if travelled > centre_m and self.walls.wall(odo.cell, odo.heading) is not True:
+                self.walls.set_wall(odo.cell, odo.heading, True)
+                self.walls_corrected += 1
+            back_m = max(travelled - centre_m, back_m)
+        else:  # a turn's cell offsets no longer hold: it decides again from the centre
+            self.turn_stalls += 1
+            self.motion.ahead_m = 0.0
         self.motion.clear()
-        self.motion.run(BackOff(max(travelled - centre_m, BACK_OFF_MIN_CELLS * cell_m),
-                                self.config.min_pwm + BACK_OFF_PWM_ABOVE_MIN))
+        self.motion.run(BackOff(back_m, self.config.min_pwm + BACK_OFF_PWM_ABOVE_MIN))
 
     def _check_passed_walls(self) -> None:
         """A cell passed from end to end: its side walls as the whole pass saw them

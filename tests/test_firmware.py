@@ -433,6 +433,46 @@ class BlindAheadMouse(KinematicMouse):
         return readings._replace(tof_mm={**readings.tof_mm, "front": 8190})
 
 
+class WedgedInATurnMouse(KinematicMouse):
+    """The kinematic mouse that, the first time it is half-way through a turn, wedges
+    (a corner against a wall or a post): held still, the wheels stalled, while it
+    drives on; backing off frees it."""
+
+    def __init__(self, maze):
+        super().__init__(maze)
+        self.blocked_s = 0.0
+        self.freed = False
+
+    def step(self, command):
+        before = (self.x, self.y, self.yaw, list(self.angle))
+        readings = super().step(command)
+        off_cardinal = abs(math.remainder(self.yaw, math.pi / 2))
+        if command.pwm_left < 0 and command.pwm_right < 0:
+            self.freed = self.freed or self.blocked_s > 0
+        elif not self.freed and math.radians(30) < off_cardinal:
+            self.x, self.y, self.yaw, self.angle = before
+            self.w = [0.0, 0.0]
+            self.blocked_s += self.dt
+            readings = self.readings()
+        return readings
+
+
+def test_wedged_in_a_turn_the_mouse_backs_off_and_decides_again():
+    """A turn that cannot go on (the encoders still, the motors driving) is given up: the
+    mouse backs off and decides again from the cell's centre, instead of pushing until
+    the time limit, and the mission still races a shortest path."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = WedgedInATurnMouse(maze)
+    _, _, cells = fly(maze, firmware, mouse=mouse)
+    t = firmware.telemetry()
+    assert mouse.freed and firmware.turn_stalls == 1
+    # the watch starts at the counts' last move, a few periods before the wedge
+    assert 0.8 * STALL_S < mouse.blocked_s < 2 * STALL_S  # it does not push on
+    assert t.phase == DONE, t.message
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
 def test_blocked_by_a_wall_it_cannot_see_the_mouse_backs_off_and_goes_on():
     """With its front sensor dead, the mouse believes every wall ahead open and drives
     into it: each time the stall watchdog believes the wall, backs off to the centre and
