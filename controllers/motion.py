@@ -176,11 +176,6 @@ class SmoothTurn:
     before a cell centre on the old centre line to as far past it on the new one."""
 
     turn: int
-    reckoned: bool = False
-    """Where it leaves the mouse along the new corridor is dead-reckoned through the arc
-    (a search turn: the walls range the straights around it). Else it is the arc's
-    profile: the speedrun's turns follow one another with little to range between,
-    and dead-reckoned errors would be carried from turn to turn."""
     direction: int = 0
     """+1 anticlockwise (left), -1 clockwise (right)."""
     theta0: float = 0.0
@@ -199,10 +194,7 @@ class SmoothTurn:
                        cfg.search_turn_pwm)
         self.t0, self.ref = odo.t, odo.encoders
         m.yaw_window.clear()
-        if self.reckoned:
-            odo.hold_lateral()
-        else:
-            m.ahead_m = m.turn_size_m + odo.lateral.ahead_after_turn(self.turn)
+        m.ahead_m = m.turn_size_m + odo.lateral.ahead_after_turn(self.turn)
 
     def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
         """The turn's wheel speeds as feedforward (looking ahead by the motors' lag), and
@@ -220,10 +212,7 @@ class SmoothTurn:
         if travelled >= profile.length_m and (
                 settled or travelled > ARC_MAX_LENGTHS * profile.length_m):
             odo.turned(self.turn)
-            if self.reckoned:  # the arc's real path, from where the old corridor put it
-                m.ahead_m = odo.past_centre()
-            else:
-                m.ahead_m += travelled - profile.length_m
+            m.ahead_m += travelled - profile.length_m
             m.stats.longest_arc_s = max(m.stats.longest_arc_s, odo.t - self.t0)
             self.handover_pwm = self.pwm
             return None
@@ -413,7 +402,7 @@ class Motion:
         """The open-ended straight under way turns smoothly (``turn`` 1 right, 3 left)
         round the cell centre ``centre_m`` from its start, and ``then`` follows."""
         self.current.turn_m = centre_m - self.turn_size_m
-        self.queue.extend((SmoothTurn(turn, reckoned=True), then))
+        self.queue.extend((SmoothTurn(turn), then))
 
     def place_end(self, centre_m: float) -> None:
         """The straight under way ends (a stop, or the start of its smooth turn) by the

@@ -8,12 +8,11 @@ the :class:`LateralEstimate` keeps the offset from the corridor's centre line,
 ranged from the side walls and dead-reckoned between rangings, so that a turn
 knows how far off the line it starts.
 
-It also keeps where all of that puts the mouse in the maze (:meth:`Odometry.pose`):
-the position dead-reckoned from the encoders, put where the firmware's own
-beliefs put it whenever it has them (along the straight where a straight starts
-or the front wall moves its cells, across it by the lateral estimate). Through a
-smooth turn it is dead-reckoned alone, and says where the turn left the mouse
-along the new corridor (:meth:`Odometry.past_centre`).
+It also keeps where all of that puts the mouse in the maze (:meth:`Odometry.pose`),
+for observers: the position dead-reckoned from the encoders, put where the
+firmware's own beliefs put it whenever it has them (along the straight where a
+straight starts or the front wall moves its cells, across it by the lateral
+estimate). The firmware decides nothing from it.
 """
 
 from __future__ import annotations
@@ -127,21 +126,6 @@ class Odometry:
         dx, dy = DELTAS[self.heading]
         self.x_m += dx * delta_m
         self.y_m += dy * delta_m
-
-    def hold_lateral(self) -> None:
-        """A turn begins: the lateral estimate's offset goes into the position, and is
-        forgotten (the turn leaves the line it was measured from). Unknown, the mouse
-        is taken to be on the line: dead-reckoned offsets carried from turn to turn
-        would add up where no wall ranges them."""
-        self.x_m, self.y_m = self._across(self.lateral.offset_m or 0.0)
-        self.lateral.offset_m = None
-
-    def past_centre(self) -> float:
-        """How far past the centre of its cell, along the cardinal heading, the position
-        puts the mouse (m)."""
-        cx, cy = self._centre(self.cell)
-        dx, dy = DELTAS[self.heading]
-        return (self.x_m - cx) * dx + (self.y_m - cy) * dy
 
     def pose(self) -> tuple[float, float, float]:
         """Where the firmware believes the mouse is: x and y in the maze frame (m, from

@@ -122,27 +122,3 @@ def test_the_believed_pose_is_dead_reckoned_and_put_where_the_firmware_puts_it()
     assert x == pytest.approx(cell / 2 + 0.007 + moved * math.cos(0.01))
     assert y == pytest.approx(1.5 * cell + 0.004 + moved * math.sin(0.01))
     assert yaw == pytest.approx(0.01)
-
-
-def test_a_turn_dead_reckoned_says_where_it_left_the_mouse_along_the_new_corridor():
-    """A right quarter turn of radius R begun R before a cell's centre, 4 mm left of the
-    line: it ends on the east line R - 4 mm past the centre (the geometry of the arc),
-    and the lateral offset it began with is used once, then forgotten."""
-    odo = Odometry(GEO)
-    cell, radius, left = GEO.cell_m, 0.09, 0.004
-    odo.cell = (0, 1)
-    odo.y_m = 1.5 * cell - radius  # R before the centre of (0, 1), facing north
-    odo.lateral.range(left, both_walls=True)
-    odo.hold_lateral()
-    assert odo.lateral.offset_m is None and odo.x_m == pytest.approx(cell / 2 - left)
-    # the arc in small steps: the outer (left) wheel on R + 37 mm, the inner on R - 37 mm
-    steps, quarter = 400, math.pi / 2
-    for i in range(1, steps + 1):
-        left_counts = (radius + 0.037) * quarter * i / steps / M_PER_COUNT
-        right_counts = (radius - 0.037) * quarter * i / steps / M_PER_COUNT
-        odo.update(readings(i, round(left_counts), round(right_counts)))
-    odo.turned(1)
-    assert odo.past_centre() == pytest.approx(radius - left, abs=0.0005)
-    x, y, yaw = odo.pose()
-    # to the counts' resolution: a count of difference is 1 / (2 x 88) rad
-    assert y == pytest.approx(1.5 * cell, abs=0.0005) and yaw == pytest.approx(0, abs=0.006)
