@@ -331,9 +331,9 @@ class MouseFirmware:
         against a wall it cut too close, or turned into): the turn is given up. Either
         way it backs off, towards the centre, and decides again."""
         move, odo = self.motion.current, self.odometry
-        if move.__class__ not in STALL_WATCHED or max(abs(left), abs(right)) <= (
-                self.config.min_pwm) or (move.__class__ is Straight
-                                         and min(left, right) <= self.config.min_pwm):
+        # a straight drives with both motors forward, a turn with either one
+        drive = min(left, right) if move.__class__ is Straight else max(abs(left), abs(right))
+        if move.__class__ not in STALL_WATCHED or drive <= self.config.min_pwm:
             self._stall_since = None
             return
         counts = odo.encoders
