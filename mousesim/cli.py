@@ -394,14 +394,21 @@ def cmd_batch(args) -> int:
 
 
 def cmd_tune(args) -> int:
+    from tqdm import tqdm
+
     from . import batch, tune
-    from .runner import HALF_SIZE_FIELDS, load_config
+    from .runner import load_config
 
     files = batch.maze_files(args.mazes)
     if not files:
         raise UsageError("no maze files (.txt, .num, .maz) in --mazes")
-    if args.trials < 1 or args.jobs < 1:
-        raise UsageError("--trials and --jobs must be 1 or more")
+    for name in ("trials", "jobs", "seeds"):
+        if getattr(args, name) < 1:
+            raise UsageError(f"--{name} must be 1 or more, not {getattr(args, name)}")
+    try:
+        objectives = tune.parse_objectives(args.objectives)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
     base = load_config(args.config, args.world)
     journal = None if args.storage else Path(args.journal)
     if journal is not None and not journal.parent.exists():
@@ -412,17 +419,79 @@ def cmd_tune(args) -> int:
     problem = tune.storage_problem(args.storage)
     if problem:
         raise UsageError(f"--storage {args.storage}: {problem}")
-    study = tune.tune(files, args.trials, jobs=args.jobs, storage=args.storage,
-                      study_name=args.study, base=base, default_path=Path(args.journal))
-    best = study.best_trial
-    lines = [f"# mousesim tune: study {args.study!r}, best of {tune.completed(study)} trials,"
-             f" score {best.value:.2f} on {len(files)} mazes", "[firmware]"]
-    lines += [f"{name} = {best.params[name]!r}" for name in tune.SEARCH_SPACE]
-    # the tuned speeds were tried on both mice: the half-size mouse's table gets them too
-    lines += ["[halfsize]"] + [f"{name} = {best.params[name]!r}" for name in tune.SEARCH_SPACE
-                               if name in HALF_SIZE_FIELDS]
-    output.write(args.out, ("\n".join(lines) + "\n").encode())
-    print(f"best score {best.value:.2f} (trial {best.number}); parameters in {args.out}")
+    missions = len(files) * args.seeds
+    bar = tqdm(total=args.trials, unit="trial", disable=None)
+
+    def on_trial(study):
+        done = tune.finished(study)
+        bar.update(min(done, args.trials) - bar.n)
+        best = tune.best_score(study) if len(objectives) == 1 else None
+        pruned = tune.counts(study)["pruned"]
+        bar.set_postfix_str(("" if best is None else f"best {best:.2f}, ")
+                            + f"{pruned} pruned", refresh=True)
+
+    def on_mission(k):
+        bar.set_description(f"mission {k}/{missions}", refresh=True)
+
+    try:
+        study = tune.tune(files, args.trials, jobs=args.jobs, storage=args.storage,
+                          study_name=args.study, base=base, seed=args.seed, seeds=args.seeds,
+                          objectives=objectives, default_path=Path(args.journal),
+                          on_trial=on_trial, on_mission=on_mission)
+    except tune.StudyMismatch as error:
+        raise UsageError(str(error)) from None
+    except KeyboardInterrupt as stop:
+        signals.stopping()
+        print("mousesim: interrupted; the same command resumes the study", file=sys.stderr)
+        return signals.exit_status(stop)
+    finally:
+        bar.close()
+    print(_tune_summary(study, objectives, len(files), args.seeds))
+    return _write_tuned(args, study, objectives, base, len(files))
+
+
+def _tune_summary(study, objectives, n_mazes: int, n_seeds: int) -> str:
+    from . import tune
+
+    c = tune.counts(study)
+    lines = [f"study {study.study_name!r}: {c['complete'] + c['pruned']} trials finished "
+             f"({c['pruned']} pruned, {c['fail']} failed) on {n_mazes} mazes x {n_seeds} seeds"]
+    defaults = tune.defaults_trial(study)
+    if defaults is not None:
+        lines.append(f"  defaults (trial {defaults.number}): "
+                     f"{tune.describe_values(defaults, objectives)}")
+    front = tune.best_trials(study)
+    if len(objectives) > 1:
+        lines.append(f"  Pareto front ({len(front)} trials):")
+    for t in front:
+        label = "best (trial" if len(objectives) == 1 else "  (trial"
+        lines.append(f"  {label} {t.number}): {tune.describe_values(t, objectives)}")
+    return "\n".join(lines)
+
+
+def _write_tuned(args, study, objectives, base, n_mazes: int) -> int:
+    from . import tune
+
+    front = tune.best_trials(study)
+    if args.trial is not None:
+        chosen = [t for t in study.get_trials(deepcopy=False) if t.number == args.trial]
+        if not chosen or chosen[0].state != tune.TrialState.COMPLETE:
+            raise UsageError(f"--trial {args.trial}: no completed trial of that number in "
+                             f"study {study.study_name!r}")
+        trial = chosen[0]
+    elif len(objectives) > 1:
+        print("write a point of the front with --trial N --out FILE")
+        return 0
+    elif front:
+        trial = front[0]
+    else:
+        print("mousesim: no trial completed: nothing written", file=sys.stderr)
+        return 1
+    header = (f"mousesim tune: study {study.study_name!r}, trial {trial.number}: "
+              f"{tune.describe_values(trial, objectives)} on {n_mazes} mazes x {args.seeds} "
+              f"seeds from seed {args.seed}")
+    output.write(args.out, tune.config_toml(trial, base, header).encode())
+    print(f"trial {trial.number}'s config in {args.out}")
     return 0
 
 
@@ -599,7 +668,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--journal", default="out/tune.journal", help="the default journal file")
     p.add_argument("--study", default="mousesim", help="study name")
     p.add_argument("--config", help="base TOML config the trials start from")
-    p.add_argument("--out", default="best.toml", help="where to write the best parameters")
+    p.add_argument("--seed", type=int, default=0,
+                   help="the samplers' seed and the first imperfection seed (default 0)")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="score each trial over this many imperfection seeds, from --seed")
+    p.add_argument("--objectives", default="score",
+                   help="score (default), or several of score, speed, robustness "
+                        "(e.g. speed,robustness: a Pareto front)")
+    p.add_argument("--trial", type=int, help="write this trial's config, not the best's")
+    p.add_argument("--out", default="best.toml",
+                   help="where to write the best (or --trial's) config, whole")
     _add_world(p)
     p.set_defaults(func=cmd_tune)
     return parser

@@ -29,6 +29,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+import tomli_w
+
 from .errors import InputError
 
 
@@ -160,37 +162,26 @@ def read_toml(path: str | Path) -> tuple[dict, str]:
         raise ConfigError(path, where, f"not valid TOML: {message}") from None
 
 
-def to_toml(tables: dict[str, Any]) -> str:
-    """TOML text for ``{table name: dataclass instance}``, nested dataclasses as sub-tables."""
-    out: list[str] = []
+def tables_of(tables: dict[str, Any]) -> dict[str, dict]:
+    """``{table name: dataclass instance}`` as plain TOML tables: nested dataclasses as
+    sub-tables, tuples as arrays; unset (None) values and fields a file cannot set
+    (``configurable: False``) left out."""
 
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    def plain(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)
+                    if f.init and getattr(v, f.name) is not None
+                    and f.metadata.get("configurable", True)}
         if isinstance(v, (tuple, list)):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        raise TypeError(f"cannot write {v!r} to TOML")
+            return [plain(x) for x in v]
+        return v
 
-    def table(name: str, obj: Any) -> None:
-        out.append(f"[{name}]")
-        nested = []
-        for f in dataclasses.fields(obj):
-            v = getattr(obj, f.name)
-            if dataclasses.is_dataclass(v):
-                nested.append((f"{name}.{f.name}", v))
-            elif v is not None:
-                out.append(f"{f.name} = {value(v)}")
-        out.append("")
-        for sub_name, sub in nested:
-            table(sub_name, sub)
+    return {name: plain(obj) for name, obj in tables.items()}
 
-    for name, obj in tables.items():
-        table(name, obj)
-    return "\n".join(out)
+
+def to_toml(tables: dict[str, Any]) -> str:
+    """TOML text for ``{table name: dataclass instance}`` (see :func:`tables_of`)."""
+    return tomli_w.dumps(tables_of(tables))
 
 
 def from_tables(data: dict, tables: dict[str, type]) -> dict[str, Any]:

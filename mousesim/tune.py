@@ -1,33 +1,66 @@
 """Tuning the firmware's parameters with Optuna.
 
-The score of one parameter set, averaged over the mazes (higher is better):
+A study is tuned on a fixed set of mazes and imperfection seeds: every trial
+runs one mission per (maze, seed), mazes in the order given, each seed in turn.
 
-- a failed mission scores -1000;
-- a successful one scores ``1000 - speedrun time - explore time / 10 - 20 * touches``
-  (simulated seconds).
+Objectives (``objectives``), each over those missions:
 
-So success comes first, then speedrun time, then exploration time, and every
-touch costs as much as 20 s of speedrun.
+- ``score`` (the default, maximized): the mean of :func:`mission_score`. A failed
+  mission scores -1000; a successful one ``1000 - speedrun time - explore time /
+  10 - 20 * touches`` (simulated seconds). So success comes first, then speedrun
+  time, then exploration time, and every touch costs as much as 20 s of speedrun.
+- ``speed`` (minimized, s): the mean of ``speedrun time + explore time / 10`` over
+  the missions that succeeded, with the same weights as the score; a failed
+  mission counts as the time limit.
+- ``robustness`` (maximized, %): the share of missions that succeed, less
+  2 points per touch per mission (the score's ratio of a touch to a failure).
+
+``speed`` and ``robustness`` together give a Pareto front of trade-offs
+(Optuna's multi-objective TPE sampler).
+
+What a study keeps (as user attributes, shown by optuna-dashboard):
+
+- the study: its mazes (name and SHA-256 of each file), seeds, objectives,
+  parameter space and base config. A study is only continued on the same ones:
+  anything else is refused with both named (:class:`StudyMismatch`).
+- each trial: every mission's score, success, touches and times
+  (``MAZE/seed S``), and, for ``score``, the running mean as its intermediate
+  value after every mission, which the :class:`CannotWinPruner` reads.
+
+The first trial of a new study is the base config's own parameters (the
+defaults, unless ``--config`` changes them), so a study never reports a best
+worse than where it started.
+
+Reproducibility: every worker's sampler is seeded from ``seed`` (worker ``i``
+from ``seed + i``). A study run whole by one worker is reproducible trial for
+trial. One resumed after a kill, or run by several workers, is not: the sampler
+starts afresh on resuming, and which worker finishes first decides what the
+others' samplers see. Each trial's missions are deterministic either way.
 
 Storage: an Optuna journal file by default (no server; several processes can
 share it; a killed study resumes where it stopped). An RDB URL
-(``postgresql://user:password@host/db``) lets workers on several machines
-share one study.
+(``postgresql://user:password@host/db``) lets workers on several machines share
+one study; there, a worker that dies is noticed by its missing heartbeat and
+its trial is run again.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import multiprocessing
-from collections.abc import Callable
+import statistics
+import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import optuna
+from optuna.trial import TrialState
 
-from controllers.config import FirmwareConfig
-
+from . import config as cfg
 from . import maze as mazes
-from .runner import Mission, MissionConfig
+from .runner import TABLES, Mission, MissionConfig
 
 #: The tuned parameters and their ranges.
 SEARCH_SPACE: dict[str, tuple[str, float, float]] = {
@@ -44,13 +77,69 @@ SEARCH_SPACE: dict[str, tuple[str, float, float]] = {
     "speedrun_accel_pwm_per_s": ("float", 200.0, 900.0),
 }
 FAILURE_SCORE = -1000.0
+BEST_MISSION_SCORE = 1000.0
+"""No mission scores more: its times and touches only subtract."""
+TOUCH_SCORE = 20.0
+EXPLORE_WEIGHT = 0.1
+"""An explore second counts a tenth of a speedrun second."""
+TOUCH_ROBUSTNESS_POINTS = 100.0 * TOUCH_SCORE / (BEST_MISSION_SCORE - FAILURE_SCORE)
+"""Robustness points a touch per mission costs: 2, a touch's share of a failure in the score."""
+
+OBJECTIVES = {"score": "maximize", "speed": "minimize", "robustness": "maximize"}
+OBJECTIVE_UNITS = {"score": "", "speed": "s", "robustness": "%"}
+DEFAULTS_ATTR = "defaults"
+"""User attribute of the trial that runs the base config's own parameters."""
+FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
+"""Trials that count toward ``trials``: a pruned trial ran until it could not win."""
+HEARTBEAT_S = 10
+"""RDB storage: a worker's heartbeat, and (times three) when a silent worker is dead."""
+MAX_CONFIG_CHARS = 120
+"""How much of a base config a mismatch message quotes."""
+POLL_S = 1.0
+"""How often the parent reads the study to show the progress of several workers."""
 
 
 def mission_score(report: dict) -> float:
     if not report["success"]:
         return FAILURE_SCORE
-    return (1000.0 - report["speedrun"]["sim_time_s"] - report["explore"]["sim_time_s"] / 10
-            - 20.0 * report["touches"])
+    return (BEST_MISSION_SCORE - report["speedrun"]["sim_time_s"]
+            - EXPLORE_WEIGHT * report["explore"]["sim_time_s"] - TOUCH_SCORE * report["touches"])
+
+
+def mission_result(report: dict) -> dict:
+    """What a trial keeps of one mission (a user attribute)."""
+    result = {"score": mission_score(report), "success": bool(report["success"]),
+              "touches": int(report["touches"])}
+    if report["success"]:
+        result["speedrun_s"] = report["speedrun"]["sim_time_s"]
+        result["explore_s"] = report["explore"]["sim_time_s"]
+    else:
+        result["failure"] = report.get("failure", "")
+    return result
+
+
+def objective_values(results: Sequence[dict], objectives: Sequence[str],
+                     time_limit_s: float) -> list[float]:
+    """The study's objectives over the missions of one trial (the module's docstring)."""
+    n = len(results)
+    values = {
+        "score": statistics.fmean(r["score"] for r in results),
+        "speed": statistics.fmean(
+            r["speedrun_s"] + EXPLORE_WEIGHT * r["explore_s"] if r["success"] else time_limit_s
+            for r in results),
+        "robustness": 100.0 * sum(r["success"] for r in results) / n
+                      - TOUCH_ROBUSTNESS_POINTS * sum(r["touches"] for r in results) / n,
+    }
+    return [values[name] for name in objectives]
+
+
+def parse_objectives(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in OBJECTIVES]
+    if not names or unknown or len(set(names)) != len(names):
+        raise ValueError(f"--objectives {text!r}: give one or more of {', '.join(OBJECTIVES)}, "
+                         "each once (e.g. speed,robustness)")
+    return names
 
 
 def suggest(trial: optuna.Trial) -> dict:
@@ -63,17 +152,149 @@ def suggest(trial: optuna.Trial) -> dict:
     return params
 
 
-def evaluate(params: dict, maze_list: list[mazes.Maze], base: MissionConfig,
-             seed: int = 0) -> float:
-    config = base.with_firmware(**params)
-    scores = [mission_score(Mission(m, config, seed=seed).run()) for m in maze_list]
-    return sum(scores) / len(scores)
+def config_tables(config: MissionConfig) -> dict:
+    """The config as TOML tables (plain dicts), every value set."""
+    return cfg.tables_of({name: getattr(config, name) for name in TABLES})
 
 
-def storage_for(url: str | None, default_path: Path) -> optuna.storages.BaseStorage | str:
-    """A journal file (path or ``journal:PATH``) or an RDB URL as Optuna takes it."""
+def file_digest(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@dataclasses.dataclass(frozen=True)
+class StudySetup:
+    """What a study's scores depend on: they compare only on the same setup."""
+
+    mazes: tuple[tuple[str, str], ...]
+    """(name, SHA-256 of the file) of each maze, in the order they run."""
+    seeds: tuple[int, ...]
+    objectives: tuple[str, ...]
+    base: dict
+    """The base config's TOML tables."""
+    space: dict = dataclasses.field(default_factory=lambda: dict(SEARCH_SPACE))
+
+    @classmethod
+    def of(cls, files: Sequence[Path], seeds: Sequence[int], objectives: Sequence[str],
+           base: MissionConfig) -> StudySetup:
+        return cls(mazes=tuple((Path(f).stem, file_digest(f)) for f in files),
+                   seeds=tuple(seeds), objectives=tuple(objectives), base=config_tables(base))
+
+    def attrs(self) -> dict:
+        """As JSON values (lists for tuples), the form a storage gives them back in."""
+        return json.loads(json.dumps({
+            "mazes": [f"{name} sha256:{digest}" for name, digest in self.mazes],
+            "seeds": self.seeds, "objectives": self.objectives,
+            "space": self.space, "base_config": self.base}))
+
+    @property
+    def missions(self) -> int:
+        return len(self.mazes) * len(self.seeds)
+
+
+class StudyMismatch(ValueError):
+    """A study exists under this name with another setup."""
+
+
+def _describe(key: str, value) -> str:
+    """A setup entry in a line: maze names, seeds, objectives, ranges or config tables."""
+    if value is None:
+        return "none recorded"
+    if key == "mazes":
+        return ", ".join(v.split(" ")[0] for v in value)
+    if key == "space":
+        return ", ".join(f"{k} {v[1]}..{v[2]}" for k, v in value.items())
+    if key == "base_config":
+        return json.dumps(value, sort_keys=True)[:MAX_CONFIG_CHARS] + " ..."
+    return ", ".join(map(str, value))
+
+
+def _difference(key: str, stored, wanted) -> str:
+    if key == "mazes" and stored and _describe(key, stored) == _describe(key, wanted):
+        return "mazes of the same names with other contents"
+    if key == "base_config" and stored:
+        tables = sorted({t for t in (*stored, *wanted) if stored.get(t) != wanted.get(t)})
+        return f"another base config (it differs in {', '.join(f'[{t}]' for t in tables)})"
+    return f"{key.replace('_', ' ')} {_describe(key, stored)}, not {_describe(key, wanted)}"
+
+
+def check_setup(study: optuna.Study, setup: StudySetup) -> None:
+    """Record the setup of a new study; refuse to continue one made with another."""
+    wanted, stored = setup.attrs(), study.user_attrs
+    if not study.trials and not any(key in stored for key in wanted):
+        for key, value in wanted.items():
+            study.set_user_attr(key, value)
+        return
+    for key, value in wanted.items():
+        if stored.get(key) != value:
+            raise StudyMismatch(
+                f"study {study.study_name!r} was made with {_difference(key, stored.get(key), value)}"
+                ": its scores do not compare with this setup's. Use --study NAME for a new "
+                "study (or another --journal)")
+
+
+class CannotWinPruner(optuna.pruners.BasePruner):
+    """Stops a trial that can no longer beat the best finished one.
+
+    After each mission the trial reports its running mean score. If every mission
+    left scored :data:`BEST_MISSION_SCORE`, the trial would end at
+    ``(mean * done + BEST * left) / missions``; when even that is below the best
+    finished trial's score the trial is clearly losing (a failed mission, -1000,
+    does it at once) and is pruned. A pruned trial could never have been the best,
+    so pruning never changes the study's result, only its cost.
+    """
+
+    def __init__(self, missions: int):
+        self.missions = missions
+
+    def prune(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> bool:
+        step = trial.last_step
+        best = best_score(study)
+        if step is None or best is None:
+            return False
+        done = step + 1
+        bound = (trial.intermediate_values[step] * done
+                 + BEST_MISSION_SCORE * (self.missions - done)) / self.missions
+        return bound < best
+
+
+def best_score(study: optuna.Study) -> float | None:
+    values = [t.value for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))]
+    return max(values) if values else None
+
+
+def _params_config(trial: optuna.Trial, base: MissionConfig) -> MissionConfig:
+    params = suggest(trial)
+    if trial.user_attrs.get(DEFAULTS_ATTR):
+        return base  # each mouse keeps its own table, as the base config has it
+    return base.with_firmware(**params)
+
+
+def run_trial(trial: optuna.Trial, maze_list: Sequence[mazes.Maze], setup: StudySetup,
+              base: MissionConfig, on_mission: Callable[[int], None] | None = None):
+    """The trial's objective values, each mission kept as a user attribute."""
+    config = _params_config(trial, base)
+    single_score = setup.objectives == ("score",)
+    results = []
+    for maze, (name, _digest) in zip(maze_list, setup.mazes):
+        for seed in setup.seeds:
+            results.append(mission_result(Mission(maze, config, seed=seed).run()))
+            trial.set_user_attr(f"{name}/seed {seed}", results[-1])
+            if on_mission:
+                on_mission(len(results))
+            if single_score:  # Optuna prunes single-objective studies only
+                trial.report(statistics.fmean(r["score"] for r in results), len(results) - 1)
+                if trial.should_prune():
+                    raise optuna.TrialPruned(f"cannot win after {len(results)} missions")
+    values = objective_values(results, setup.objectives, base.run.time_limit_s)
+    return values[0] if single_score else values
+
+
+def storage_for(url: str | None, default_path: Path) -> optuna.storages.BaseStorage:
+    """A journal file (path or ``journal:PATH``) or an RDB storage with a heartbeat."""
     if url and "://" in url:
-        return url
+        return optuna.storages.RDBStorage(
+            url, heartbeat_interval=HEARTBEAT_S, grace_period=3 * HEARTBEAT_S,
+            failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=1))
     path = Path(url.removeprefix("journal:")) if url else default_path
     path.parent.mkdir(parents=True, exist_ok=True)
     backend = optuna.storages.journal.JournalFileBackend(str(path))
@@ -91,43 +312,152 @@ def storage_problem(url: str | None) -> str | None:
     return None
 
 
-def _worker(args) -> None:
-    storage_url, default_path, study_name, files, trials, base, seed = args
+def _sampler(seed: int) -> optuna.samplers.BaseSampler:
+    # TPE is Optuna's multi-objective sampler too (MOTPE), and does better than NSGA-II
+    # within the few hundred trials a tuning study affords
+    return optuna.samplers.TPESampler(seed=seed)
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """One worker's share of a study."""
+
+    storage: str | None
+    default_path: Path
+    study_name: str
+    files: tuple[str, ...]
+    trials: int
+    base: MissionConfig
+    setup: StudySetup
+    sampler_seed: int
+
+
+def finished(study: optuna.Study) -> int:
+    return len(study.get_trials(deepcopy=False, states=FINISHED))
+
+
+def _load(job: Job) -> optuna.Study:
+    return optuna.load_study(
+        study_name=job.study_name, storage=storage_for(job.storage, job.default_path),
+        sampler=_sampler(job.sampler_seed),
+        pruner=CannotWinPruner(job.setup.missions))
+
+
+def work(job: Job, on_trial: Callable[[optuna.Study], None] | None = None,
+         on_mission: Callable[[int], None] | None = None) -> None:
+    """Run trials until the study has ``trials`` finished ones (a worker process's body)."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.load_study(study_name=study_name, storage=storage_for(storage_url, default_path))
-    maze_list = [mazes.load(f) for f in files]
-    stop = optuna.study.MaxTrialsCallback(trials, states=(optuna.trial.TrialState.COMPLETE,))
+    study = _load(job)
+    maze_list = [mazes.load(f) for f in job.files]
+    stop = optuna.study.MaxTrialsCallback(job.trials, states=FINISHED)
+    callbacks = [stop] + ([lambda s, _t: on_trial(s)] if on_trial else [])
     # a trial that raises is recorded as failed, and the study goes on
-    study.optimize(lambda t: evaluate(suggest(t), maze_list, base, seed), callbacks=[stop],
-                   n_trials=trials, catch=(Exception,))
+    study.optimize(lambda t: run_trial(t, maze_list, job.setup, job.base, on_mission),
+                   callbacks=callbacks, n_trials=job.trials, catch=(Exception,))
 
 
-def completed(study: optuna.Study) -> int:
-    return sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+def open_study(files: Sequence[Path], *, storage: str | None, study_name: str,
+               base: MissionConfig, seeds: Sequence[int], objectives: Sequence[str],
+               default_path: Path) -> tuple[optuna.Study, StudySetup]:
+    """The study (made, or continued when its setup is the same), defaults enqueued."""
+    setup = StudySetup.of(files, seeds, objectives, base)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        study_name=study_name, storage=storage_for(storage, default_path), load_if_exists=True,
+        directions=[OBJECTIVES[name] for name in objectives])
+    check_setup(study, setup)  # objectives included, so the directions are the study's
+    with warnings.catch_warnings():  # an experimental API: the dashboard reads it
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        study.set_metric_names(list(objectives))
+    if not study.trials:
+        defaults = {name: getattr(base.firmware, name) for name in SEARCH_SPACE}
+        study.enqueue_trial(defaults, user_attrs={DEFAULTS_ATTR: True})
+    return study, setup
 
 
-def tune(files: list[Path], trials: int, *, jobs: int = 1, storage: str | None = None,
+def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | None = None,
          study_name: str = "mousesim", base: MissionConfig | None = None, seed: int = 0,
+         seeds: int = 1, objectives: Sequence[str] = ("score",),
          default_path: Path = Path("out/tune.journal"),
-         on_progress: Callable[[int], None] | None = None) -> optuna.Study:
-    """Run (or resume) the study until it has ``trials`` completed trials."""
+         on_trial: Callable[[optuna.Study], None] | None = None,
+         on_mission: Callable[[int], None] | None = None) -> optuna.Study:
+    """Run (or resume) the study until it has ``trials`` finished trials.
+
+    Missions run with the imperfection seeds ``seed .. seed + seeds - 1``. With
+    ``jobs`` > 1 the trials run in that many processes and ``on_trial`` is called
+    from here as the study grows; ``on_mission`` (the missions of the trial under
+    way) only with one job."""
     base = base or MissionConfig()
-    study = optuna.create_study(study_name=study_name, direction="maximize",
-                                storage=storage_for(storage, default_path), load_if_exists=True,
-                                sampler=optuna.samplers.TPESampler(seed=seed))
-    work = [(storage, default_path, study_name, [str(f) for f in files], trials, base, seed)]
-    if completed(study) < trials:
+    study, setup = open_study(files, storage=storage, study_name=study_name, base=base,
+                              seeds=range(seed, seed + seeds), objectives=objectives,
+                              default_path=default_path)
+    jobs_of = [Job(storage, default_path, study_name, tuple(map(str, files)), trials, base,
+                   setup, seed + i) for i in range(jobs)]
+    if finished(study) < trials:
         if jobs <= 1:
-            _worker(work[0])
+            work(jobs_of[0], on_trial, on_mission)
         else:
-            with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-                pool.map(_worker, work * jobs)
-    study = optuna.load_study(study_name=study_name, storage=storage_for(storage, default_path))
-    if on_progress:
-        on_progress(completed(study))
+            _work_in_processes(jobs_of, study, on_trial)
+    study = _load(jobs_of[0])
+    if on_trial:
+        on_trial(study)
     return study
 
 
-def best_config(study: optuna.Study, base: FirmwareConfig | None = None) -> FirmwareConfig:
-    """The best trial's parameters as a FirmwareConfig."""
-    return dataclasses.replace(base or FirmwareConfig(), **study.best_params)
+def _work_in_processes(jobs: list[Job], study: optuna.Study,
+                       on_trial: Callable[[optuna.Study], None] | None) -> None:
+    with multiprocessing.get_context("spawn").Pool(len(jobs)) as pool:
+        result = pool.map_async(work, jobs)
+        seen = -1
+        while not result.ready():
+            result.wait(POLL_S)
+            count = len(study.get_trials(deepcopy=False))
+            if on_trial and count != seen:
+                seen = count
+                on_trial(study)
+        result.get()  # a worker's error is raised here
+
+
+def defaults_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:
+    for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+        if t.user_attrs.get(DEFAULTS_ATTR):
+            return t
+    return None
+
+
+def best_trials(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
+    """The best trial (one objective) or the Pareto front, in trial order."""
+    if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+        return []
+    if len(study.directions) == 1:
+        return [study.best_trial]
+    return sorted(study.best_trials, key=lambda t: t.number)
+
+
+def tuned_config(trial: optuna.trial.FrozenTrial, base: MissionConfig) -> MissionConfig:
+    """The mission config a trial ran: its parameters on both mice (none for the defaults)."""
+    if trial.user_attrs.get(DEFAULTS_ATTR):
+        return base
+    return base.with_firmware(**trial.params)
+
+
+def config_toml(trial: optuna.trial.FrozenTrial, base: MissionConfig, header: str) -> str:
+    """A whole config (every table) with the trial's parameters: ``run --config`` on it
+    runs what the trial ran, whatever the world."""
+    tuned = tuned_config(trial, base)
+    names = ", ".join(sorted(SEARCH_SPACE))
+    comment = [f"# {header}", f"# tuned in [firmware] (and [halfsize] where it has them): {names}"]
+    return "\n".join(comment) + "\n\n" + cfg.to_toml(
+        {name: getattr(tuned, name) for name in TABLES})
+
+
+def describe_values(trial: optuna.trial.FrozenTrial, objectives: Sequence[str]) -> str:
+    return ", ".join(f"{name} {value:.2f}{OBJECTIVE_UNITS[name] and ' ' + OBJECTIVE_UNITS[name]}"
+                     for name, value in zip(objectives, trial.values))
+
+
+def counts(study: optuna.Study) -> dict[str, int]:
+    trials = study.get_trials(deepcopy=False)
+    return {state.name.lower(): sum(t.state == state for t in trials)
+            for state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL,
+                          TrialState.RUNNING)}
