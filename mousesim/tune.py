@@ -13,7 +13,8 @@ Objectives (``objectives``), each over those missions:
   the missions that succeeded, with the same weights as the score; a failed
   mission counts as the time limit.
 - ``robustness`` (maximized, %): the share of missions that succeed, less
-  2 points per touch per mission (the score's ratio of a touch to a failure).
+  1 point per touch per mission (in the score a touch costs 20, a failure 2000
+  below a perfect mission: a hundredth).
 
 ``speed`` and ``robustness`` together give a Pareto front of trade-offs
 (Optuna's multi-objective TPE sampler).
@@ -83,7 +84,7 @@ TOUCH_SCORE = 20.0
 EXPLORE_WEIGHT = 0.1
 """An explore second counts a tenth of a speedrun second."""
 TOUCH_ROBUSTNESS_POINTS = 100.0 * TOUCH_SCORE / (BEST_MISSION_SCORE - FAILURE_SCORE)
-"""Robustness points a touch per mission costs: 2, a touch's share of a failure in the score."""
+"""Robustness points a touch per mission costs: 1, a touch's share of a failure in the score."""
 
 OBJECTIVES = {"score": "maximize", "speed": "minimize", "robustness": "maximize"}
 OBJECTIVE_UNITS = {"score": "", "speed": "s", "robustness": "%"}
@@ -226,10 +227,11 @@ def check_setup(study: optuna.Study, setup: StudySetup) -> None:
         return
     for key, value in wanted.items():
         if stored.get(key) != value:
+            difference = _difference(key, stored.get(key), value)
             raise StudyMismatch(
-                f"study {study.study_name!r} was made with {_difference(key, stored.get(key), value)}"
-                ": its scores do not compare with this setup's. Use --study NAME for a new "
-                "study (or another --journal)")
+                f"study {study.study_name!r} was made with {difference}: its scores do not "
+                "compare with this setup's. Use --study NAME for a new study (or another "
+                "--journal)")
 
 
 class CannotWinPruner(optuna.pruners.BasePruner):
