@@ -1,8 +1,11 @@
-"""Many missions: every maze of some files and folders, in parallel processes.
+"""Many missions: every maze of some files and folders, in parallel processes or on a
+Dask cluster.
 
 Each run depends only on its maze, its seed and the configuration, so the
-reports are the same whatever the number of worker processes (timing fields
-aside).
+reports are the same whatever the number of worker processes or machines
+(timing fields aside). On a cluster (``scheduler``) each mission is sent with its
+maze file's content, so workers need mousesim installed, not the files; a worker
+that dies has its missions run again on another (Dask reschedules them).
 """
 
 from __future__ import annotations
@@ -44,12 +47,17 @@ def _failed_row(path: str, failure: str) -> dict:
     return {"file": path, "maze": Path(path).stem, "success": False, "failure": failure}
 
 
-def run_one(job: tuple[str, MissionConfig, int, str | None]) -> dict:
+Job = tuple  # (path, config, seed, strategy) and, on a cluster, the file's bytes
+CONNECT_TIMEOUT_S = 10
+"""How long to wait for a Dask scheduler that does not answer."""
+
+
+def run_one(job: Job) -> dict:
     """One mission in a worker. Any error of one maze (a file that cannot be read, a
     maze the mouse cannot be built for, a crash) is a failed row, not the batch's end."""
-    path, config, seed, strategy = job
+    path, config, seed, strategy, *content = job
     try:
-        maze = mazes.load(path)
+        maze = mazes.loads(content[0], path) if content else mazes.load(path)
     except InputError as error:
         return _failed_row(path, f"bad maze file: {error}")
     except Exception as error:  # any fault of one file is that row's failure
@@ -72,11 +80,15 @@ def _worker_init() -> None:
 
 def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: int = 0,
               strategy: str | None = None, jobs: int | None = None,
-              progress: Callable[[dict], None] | None = None) -> list[dict]:
-    """Reports in the order of ``files``."""
+              progress: Callable[[dict], None] | None = None,
+              scheduler: str | None = None) -> list[dict]:
+    """Reports in the order of ``files``; ``progress`` sees each as it arrives (in that
+    order too, but on a cluster: there, as missions finish)."""
     config = config or MissionConfig()
-    jobs = max(1, jobs or os.cpu_count() or 1)
     work = [(str(f), config, seed, strategy) for f in files]
+    if scheduler:
+        return _run_on_cluster(work, scheduler, progress)
+    jobs = max(1, jobs or os.cpu_count() or 1)
     reports: list[dict] = []
     if jobs == 1:
         for job in work:
@@ -96,6 +108,47 @@ def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: i
         raise
     finally:
         pool.join()
+    return reports
+
+
+def _with_content(job: Job) -> Job:
+    """The job with its maze file's bytes, for a worker that may not see the file (one
+    that cannot be read here is left to the worker to report)."""
+    try:
+        return (*job, Path(job[0]).read_bytes())
+    except OSError:
+        return job
+
+
+def _run_on_cluster(work: list[Job], scheduler: str,
+                    progress: Callable[[dict], None] | None) -> list[dict]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError(None, None, "--scheduler needs Dask's distributed package: "
+                         "pip install 'mousesim[cluster]'") from None
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, ValueError) as error:
+        raise InputError(None, None, f"--scheduler {scheduler}: cannot connect: "
+                         f"{str(error).splitlines()[0]}") from None
+    with client:
+        futures = client.map(run_one, [_with_content(job) for job in work], pure=False)
+        position = {future.key: i for i, future in enumerate(futures)}
+        reports: list[dict | None] = [None] * len(work)
+        try:
+            for future in as_completed(futures):
+                i = position[future.key]
+                try:
+                    reports[i] = future.result()
+                except Exception as error:  # its workers died too often (KilledWorker)
+                    reports[i] = _failed_row(work[i][0], f"cluster: {type(error).__name__}: "
+                                                         f"{error}")
+                if progress:
+                    progress(reports[i])
+        except BaseException:
+            client.cancel(futures)  # an interrupt: the missions under way are dropped
+            raise
     return reports
 
 

@@ -374,12 +374,14 @@ def cmd_batch(args) -> int:
     try:
         signals.go_live()
         batch.run_batch(files, config, seed=args.seed, strategy=args.strategy,
-                        jobs=args.jobs, progress=progress)
+                        jobs=args.jobs, progress=progress, scheduler=args.scheduler)
     except KeyboardInterrupt as stop:
         interrupted = stop  # keep the runs that finished
     finally:
         signals.stopping()
         bar.close()
+    position = {str(f): i for i, f in reversed(list(enumerate(files)))}
+    done.sort(key=lambda r: position[r["file"]])  # a cluster's arrive as they finish
     summary = batch.summary(done)
     if args.json:
         output.write(args.json, (json.dumps({"summary": summary, "runs": done},
@@ -651,6 +653,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("paths", nargs="+", metavar="PATH")
     p.add_argument("--strategy", help="as-raced, revised or proven (default: proven)")
     p.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the missions on this Dask cluster instead (pip install "
+                        "'mousesim[cluster]'); --jobs is then the cluster's")
     p.add_argument("--seed", type=int, default=0, help="seed of every run's imperfections")
     p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
     p.add_argument("--time-limit", type=float, help="simulated seconds per run (default 600)")

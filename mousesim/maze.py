@@ -450,11 +450,22 @@ def load(
 ) -> Maze:
     """Read a maze file, the format chosen by extension; override start or goals if given."""
     path = Path(path)
-    suffix = _suffix(path)
+    _suffix(path)
     try:
         data = path.read_bytes()
     except OSError as error:
         raise MazeFormatError(path, None, error.strerror or str(error)) from None
+    return loads(data, path, start=start, goals=goals)
+
+
+def loads(
+    data: bytes, path: str | os.PathLike, *, start: Cell | None = None,
+    goals: Iterable[Cell] | None = None
+) -> Maze:
+    """A maze file's content, read as :func:`load` reads the file ``path`` (its format by
+    the extension, errors naming it)."""
+    path = Path(path)
+    suffix = _suffix(path)
     if suffix == ".maz":
         maze = parse_maz(data, path)
     else:
