@@ -490,8 +490,8 @@ def _write_tuned(args, study, objectives, base, n_mazes: int) -> int:
         print("mousesim: no trial completed: nothing written", file=sys.stderr)
         return 1
     header = (f"mousesim tune: study {study.study_name!r}, trial {trial.number}: "
-              f"{tune.describe_values(trial, objectives)} on {n_mazes} mazes x {args.seeds} "
-              f"seeds from seed {args.seed}")
+              f"{tune.describe_values(trial, objectives)} on {n_mazes} mazes x seeds "
+              f"0..{args.seeds - 1}")
     output.write(args.out, tune.config_toml(trial, base, header).encode())
     print(f"trial {trial.number}'s config in {args.out}")
     return 0
@@ -674,9 +674,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--study", default="mousesim", help="study name")
     p.add_argument("--config", help="base TOML config the trials start from")
     p.add_argument("--seed", type=int, default=0,
-                   help="the samplers' seed and the first imperfection seed (default 0)")
+                   help="the samplers' seed (default 0; give each machine sharing a study "
+                        "its own)")
     p.add_argument("--seeds", type=int, default=1,
-                   help="score each trial over this many imperfection seeds, from --seed")
+                   help="score each trial over the imperfection seeds 0 .. N-1 (default 1)")
     p.add_argument("--objectives", default="score",
                    help="score (default), or several of score, speed, robustness "
                         "(e.g. speed,robustness: a Pareto front)")

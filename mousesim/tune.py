@@ -32,8 +32,12 @@ The first trial of a new study is the base config's own parameters (the
 defaults, unless ``--config`` changes them), so a study never reports a best
 worse than where it started.
 
-Reproducibility: every worker's sampler is seeded from ``seed`` (worker ``i``
-from ``seed + i``). A study run whole by one worker is reproducible trial for
+Seeds: the missions run with the imperfection seeds ``0 .. seeds - 1`` (part of
+the setup). ``seed`` seeds the samplers only: worker ``i`` of a ``tune`` call
+draws from ``(seed, i)``, so ``tune`` calls on several machines sharing one
+study give each a ``seed`` of its own and still share its setup.
+
+Reproducibility: a study run whole by one worker is reproducible trial for
 trial. One resumed after a kill, or run by several workers, is not: the sampler
 starts afresh on resuming, and which worker finishes first decides what the
 others' samplers see. Each trial's missions are deterministic either way.
@@ -56,6 +60,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import numpy
 import optuna
 from optuna.trial import TrialState
 
@@ -294,9 +299,12 @@ def run_trial(trial: optuna.Trial, maze_list: Sequence[mazes.Maze], setup: Study
 def storage_for(url: str | None, default_path: Path) -> optuna.storages.BaseStorage:
     """A journal file (path or ``journal:PATH``) or an RDB storage with a heartbeat."""
     if url and "://" in url:
-        return optuna.storages.RDBStorage(
-            url, heartbeat_interval=HEARTBEAT_S, grace_period=3 * HEARTBEAT_S,
-            failed_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=1))
+        with warnings.catch_warnings():  # the heartbeat is experimental in Optuna
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)
+            return optuna.storages.RDBStorage(
+                url, heartbeat_interval=HEARTBEAT_S, grace_period=3 * HEARTBEAT_S,
+                heartbeat_stale_trial_callback=retry)
     path = Path(url.removeprefix("journal:")) if url else default_path
     path.parent.mkdir(parents=True, exist_ok=True)
     backend = optuna.storages.journal.JournalFileBackend(str(path))
@@ -314,10 +322,11 @@ def storage_problem(url: str | None) -> str | None:
     return None
 
 
-def _sampler(seed: int) -> optuna.samplers.BaseSampler:
+def _sampler(seed: int, worker: int) -> optuna.samplers.BaseSampler:
     # TPE is Optuna's multi-objective sampler too (MOTPE), and does better than NSGA-II
     # within the few hundred trials a tuning study affords
-    return optuna.samplers.TPESampler(seed=seed)
+    state = numpy.random.SeedSequence([seed, worker]).generate_state(1)[0]
+    return optuna.samplers.TPESampler(seed=int(state))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -332,6 +341,7 @@ class Job:
     base: MissionConfig
     setup: StudySetup
     sampler_seed: int
+    worker: int
 
 
 def finished(study: optuna.Study) -> int:
@@ -341,7 +351,7 @@ def finished(study: optuna.Study) -> int:
 def _load(job: Job) -> optuna.Study:
     return optuna.load_study(
         study_name=job.study_name, storage=storage_for(job.storage, job.default_path),
-        sampler=_sampler(job.sampler_seed),
+        sampler=_sampler(job.sampler_seed, job.worker),
         pruner=CannotWinPruner(job.setup.missions))
 
 
@@ -385,16 +395,17 @@ def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | No
          on_mission: Callable[[int], None] | None = None) -> optuna.Study:
     """Run (or resume) the study until it has ``trials`` finished trials.
 
-    Missions run with the imperfection seeds ``seed .. seed + seeds - 1``. With
+    Missions run with the imperfection seeds ``0 .. seeds - 1``; ``seed`` seeds the
+    samplers. With
     ``jobs`` > 1 the trials run in that many processes and ``on_trial`` is called
     from here as the study grows; ``on_mission`` (the missions of the trial under
     way) only with one job."""
     base = base or MissionConfig()
     study, setup = open_study(files, storage=storage, study_name=study_name, base=base,
-                              seeds=range(seed, seed + seeds), objectives=objectives,
+                              seeds=range(seeds), objectives=objectives,
                               default_path=default_path)
     jobs_of = [Job(storage, default_path, study_name, tuple(map(str, files)), trials, base,
-                   setup, seed + i) for i in range(jobs)]
+                   setup, seed, i) for i in range(jobs)]
     if finished(study) < trials:
         if jobs <= 1:
             work(jobs_of[0], on_trial, on_mission)

@@ -280,3 +280,28 @@ def test_killed_study_resumes_and_best_toml_changes_the_run(tmp_path):
     a = Mission(maze, default, seed=0).run()
     b = Mission(maze, tuned, seed=0).run()
     assert a["explore"]["distance_m"] != b["explore"]["distance_m"]
+
+
+def test_optuna_dashboard_shows_the_metric_each_mission_and_the_importances(tmp_path):
+    dashboard = pytest.importorskip("optuna_dashboard", reason="optuna-dashboard not installed")
+    from wsgiref.util import setup_testing_defaults
+
+    files = _mazes(tmp_path, seeds=(7,))
+    journal = tmp_path / "s.journal"
+    study = tune(files, 6, seeds=2, default_path=journal)
+    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) >= 2
+    app = dashboard.wsgi(storage_for(str(journal), journal))
+
+    def get(path):
+        environ = {"PATH_INFO": path}
+        setup_testing_defaults(environ)
+        return json.loads(b"".join(app(environ, lambda *_: None)))
+
+    study = get("/api/studies/0")
+    assert study["objective_names"] == ["score"]
+    assert {a["key"] for a in study["user_attrs"]} >= {"mazes", "seeds", "space", "base_config"}
+    trial = study["trials"][0]
+    assert [a["key"] for a in trial["user_attrs"]] == [DEFAULTS_ATTR, "g7/seed 0", "g7/seed 1"]
+    assert [v["step"] for v in trial["intermediate_values"]] == [0, 1]
+    importances = get("/api/studies/0/param_importances")["param_importances"][0]
+    assert {p["name"] for p in importances} == set(SEARCH_SPACE)

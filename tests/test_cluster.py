@@ -1,0 +1,127 @@
+"""Across machines on real engines: a tuning study shared through a PostgreSQL server,
+and batch missions on a Dask cluster, both started here on 127.0.0.1."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import optuna
+import pytest
+from services import dask_cluster, postgres_server, wait_for
+
+from mousesim import batch, mazegen, tune
+from mousesim import maze as mazes
+
+SMALL = (5, 3)
+WORKER_TIMEOUT_S = 300
+
+
+def _maze_files(tmp_path, seeds):
+    files = []
+    for seed in seeds:
+        files.append(tmp_path / f"g{seed}.txt")
+        mazes.save(mazegen.generate(seed, *SMALL), files[-1])
+    return files
+
+
+def _finished(study):
+    return len(study.get_trials(deepcopy=False, states=tune.FINISHED))
+
+
+def test_two_tune_workers_share_a_postgresql_study_and_survive_a_kill(tmp_path, monkeypatch):
+    with postgres_server() as url:
+        maze = _maze_files(tmp_path, (7,))[0]
+
+        def worker(seed):
+            return subprocess.Popen(
+                [sys.executable, "-m", "mousesim", "tune", "--mazes", str(maze), "--trials", "6",
+                 "--storage", url, "--study", "shared", "--seed", str(seed),
+                 "--out", str(tmp_path / f"best{seed}.toml")],
+                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+        first, second = worker(1), worker(2)
+        storage = tune.storage_for(url, tmp_path / "unused.journal")
+
+        def study():
+            return optuna.load_study(study_name="shared", storage=storage)
+
+        def started():
+            try:
+                return _finished(study()) >= 2
+            except KeyError:  # the study's record is not there yet
+                return False
+
+        assert wait_for(started, WORKER_TIMEOUT_S)
+        first.kill()  # mid-study: its trial under way is left running
+        first.wait()
+        out, err = second.communicate(timeout=WORKER_TIMEOUT_S)
+        assert second.returncode == 0, err
+        trials = study().trials
+        assert _finished(study()) >= 6
+        # both workers ran trials: two samplers, two sets of parameters
+        assert len({tuple(sorted(t.params.items())) for t in trials}) >= 3
+        running = sum(t.state == optuna.trial.TrialState.RUNNING for t in trials)
+        assert running <= 1
+        # resumed later by another worker: the dead one's heartbeat is stale, its trial
+        # is failed and run again, and the study reaches its new count
+        monkeypatch.setattr(tune, "HEARTBEAT_S", 1)
+        time.sleep(3 * tune.HEARTBEAT_S + 1)
+        tune.tune([maze], 8, storage=url, study_name="shared", seed=3,
+                  default_path=tmp_path / "unused.journal")
+        trials = study().trials
+        assert _finished(study()) >= 8
+        assert not [t for t in trials if t.state == optuna.trial.TrialState.RUNNING]
+        failed = [t for t in trials if t.state == optuna.trial.TrialState.FAIL]
+        assert len(failed) == running
+        # the setup is the study's: another maze set is refused here too
+        other = _maze_files(tmp_path, (8,))
+        with pytest.raises(tune.StudyMismatch, match="mazes g7, not g8"):
+            tune.tune(other, 9, storage=url, study_name="shared",
+                      default_path=tmp_path / "unused.journal")
+
+
+def _rows(reports):
+    return [{k: v for k, v in r.items() if k not in batch.TIMING_FIELDS} for r in reports]
+
+
+def test_a_batch_on_a_dask_cluster_gives_the_rows_of_one_process(tmp_path):
+    files = _maze_files(tmp_path, range(7, 13))
+    local = batch.run_batch(files, jobs=1, seed=1)
+    with dask_cluster(workers=2) as (address, workers):
+        seen = []
+        remote = batch.run_batch(files, seed=1, scheduler=address, progress=seen.append)
+        assert _rows(remote) == _rows(local)
+        assert sorted(r["file"] for r in seen) == sorted(map(str, files))
+        # a worker killed mid-batch costs no row: its missions run on the other
+        killed = []
+
+        def kill_one(report):
+            if not killed:
+                os.kill(workers[0].pid, signal.SIGKILL)
+                killed.append(report["file"])
+
+        again = batch.run_batch(files, seed=1, scheduler=address, progress=kill_one)
+        assert killed and _rows(again) == _rows(local)
+
+
+def test_batch_on_a_cluster_from_the_command_line(tmp_path):
+    files = _maze_files(tmp_path, (7, 8, 9))
+    with dask_cluster(workers=2) as (address, _):
+        result = subprocess.run(
+            [sys.executable, "-m", "mousesim", "batch", *map(str, files), "--scheduler", address,
+             "--json", str(tmp_path / "cluster.json"), "--csv", str(tmp_path / "cluster.csv")],
+            capture_output=True, text=True, timeout=WORKER_TIMEOUT_S, check=False)
+    assert result.returncode == 0, result.stderr
+    assert "success  100.0%" in result.stdout and "runs  3" in result.stdout
+    runs = json.loads((tmp_path / "cluster.json").read_text())["runs"]
+    assert [r["file"] for r in runs] == list(map(str, files))  # the order of the files
+    # a scheduler that does not answer: one line, exit 2
+    result = subprocess.run(
+        [sys.executable, "-m", "mousesim", "batch", str(files[0]), "--scheduler",
+         address], capture_output=True, text=True, timeout=WORKER_TIMEOUT_S, check=False)
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"mousesim: error: --scheduler {address}: cannot connect")
+    assert "Traceback" not in result.stderr
