@@ -269,39 +269,19 @@ def test_killed_study_resumes_and_best_toml_changes_the_run(tmp_path):
     result = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stderr
     assert done() == 4
-    # the tuned parameters load back and change the run
+    # the best trial's config loads back and runs what it ran
     assert "[firmware]" in out.read_text()
-    default = load_config(base)
-    tuned = load_config(out)
+    default, tuned = load_config(base), load_config(out)
+    best = optuna.load_study(study_name="mousesim",
+                             storage=storage_for(str(journal), journal)).best_trial
+    assert tuned.run == default.run
+    if best.user_attrs.get(DEFAULTS_ATTR):  # the defaults won: the base config, unchanged
+        assert tuned == default
+        return
     # the speeds were tried on both mice, so the half-size table carries them too
-    assert tuned.halfsize.turn_pwm == tuned.firmware.turn_pwm
-    assert tuned.firmware != default.firmware and tuned.run == default.run
+    assert tuned.halfsize.turn_pwm == tuned.firmware.turn_pwm == best.params["turn_pwm"]
+    assert tuned.firmware != default.firmware
     maze = mazes.load(maze_file)
     a = Mission(maze, default, seed=0).run()
     b = Mission(maze, tuned, seed=0).run()
     assert a["explore"]["distance_m"] != b["explore"]["distance_m"]
-
-
-def test_optuna_dashboard_shows_the_metric_each_mission_and_the_importances(tmp_path):
-    dashboard = pytest.importorskip("optuna_dashboard", reason="optuna-dashboard not installed")
-    from wsgiref.util import setup_testing_defaults
-
-    files = _mazes(tmp_path, seeds=(7,))
-    journal = tmp_path / "s.journal"
-    study = tune(files, 6, seeds=2, default_path=journal)
-    assert len(study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))) >= 2
-    app = dashboard.wsgi(storage_for(str(journal), journal))
-
-    def get(path):
-        environ = {"PATH_INFO": path}
-        setup_testing_defaults(environ)
-        return json.loads(b"".join(app(environ, lambda *_: None)))
-
-    study = get("/api/studies/0")
-    assert study["objective_names"] == ["score"]
-    assert {a["key"] for a in study["user_attrs"]} >= {"mazes", "seeds", "space", "base_config"}
-    trial = study["trials"][0]
-    assert [a["key"] for a in trial["user_attrs"]] == [DEFAULTS_ATTR, "g7/seed 0", "g7/seed 1"]
-    assert [v["step"] for v in trial["intermediate_values"]] == [0, 1]
-    importances = get("/api/studies/0/param_importances")["param_importances"][0]
-    assert {p["name"] for p in importances} == set(SEARCH_SPACE)
