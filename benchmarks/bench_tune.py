@@ -132,61 +132,71 @@ def dask_phase() -> dict:
     return {name: statistics.median(r) for name, r in rates.items()}
 
 
+def table(header: list[str], rows: list[list]) -> list[str]:
+    """Markdown table lines."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header),
+            *("| " + " | ".join(map(str, row)) + " |" for row in rows)]
+
+
+def study_lines(s: dict) -> list[str]:
+    c = s["counts"]
+    params = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                       for k, v in s["best"]["params"].items())
+    return ["", f"### A study: {TRIALS} trials x {SEEDS} seeds on {len(s['mazes'])} classic "
+                f"mazes ({', '.join(s['mazes'])}), {STUDY_JOBS} processes", "",
+            f"{c['complete'] + c['pruned']} trials finished ({c['pruned']} pruned, "
+            f"{c['fail']} failed), {s['missions']} missions in {s['wall_s'] / 60:.1f} min. "
+            f"Score: defaults {s['defaults']:.2f}, best {s['best']['score']:.2f} "
+            f"(trial {s['best']['trial']}).", "", f"Best parameters: {params}"]
+
+
+def compare_lines(r: dict) -> list[str]:
+    rows = [[name, m["runs"], batch.pct(m["success_rate"]), batch.pct(m["no_touch_rate"]),
+             f"{m['touches_per_run']:.2f}", batch.pct(m["wall_map_exact_rate"]),
+             m["median_speedrun_time_s"], m["median_explore_time_s"], f"{m['score']:.2f}"]
+            for name, m in ((n, r[n]) for n in ("defaults", "best"))]
+    return ["", f"### The best against the defaults on {r['mazes']} other classic mazes "
+                f"x {SEEDS} seeds", "",
+            *table(["config", "runs", "success", "no touch", "touches per run",
+                    "exact wall map", "median speedrun (s)", "median explore (s)",
+                    "mean score"], rows)]
+
+
+def throughput_lines(t: dict) -> list[str]:
+    rows = [[jobs, f"{v['trials_per_hour']:.0f}", f"{v['missions_per_hour']:.0f}"]
+            for jobs, v in t.items()]
+    ratio = {k: t["2"][k] / t["1"][k] for k in ("trials_per_hour", "missions_per_hour")}
+    return ["", f"### Trials per hour ({THROUGHPUT_TRIALS}-trial studies on 2 of the tuning "
+                f"mazes, seed 0; medians of {REPEATS}, alternated)", "",
+            *table(["processes", "trials per hour", "missions per hour"], rows), "",
+            f"2 processes against 1: {ratio['trials_per_hour']:.2f}x trials, "
+            f"{ratio['missions_per_hour']:.2f}x missions"]
+
+
+def dask_lines(d: dict) -> list[str]:
+    rows = [["`batch --jobs 2`", f"{d['jobs 2']:.1f}"],
+            ["`batch --scheduler` (a scheduler, 2 workers of 1 thread)", f"{d['dask']:.1f}"]]
+    return ["", f"### Batch through a local Dask cluster ({DASK_MAZES} generated 16x16 mazes, "
+                f"ideal world; medians of {REPEATS}, alternated)", "",
+            *table(["how", "missions per minute"], rows), "",
+            f"Dask against processes: {d['dask'] / d['jobs 2']:.2f}x"]
+
+
 def write() -> None:
-    results = {p: json.loads(result_path(p).read_text()) for p in PHASES
-               if result_path(p).exists()}
     lines = ["## Tuning and sweeps (`python benchmarks/bench_tune.py`)", "",
              f"Machine: {machine()}; the {WORLD} world unless stated."]
-    if "study" in results:
-        s = results["study"]
-        c = s["counts"]
-        lines += ["", f"### A study: {TRIALS} trials x {SEEDS} seeds on {len(s['mazes'])} "
-                      f"classic mazes ({', '.join(s['mazes'])}), {STUDY_JOBS} processes", "",
-                  f"{c['complete'] + c['pruned']} trials finished ({c['pruned']} pruned, "
-                  f"{c['fail']} failed), {s['missions']} missions in {s['wall_s'] / 60:.1f} min. "
-                  f"Score: defaults {s['defaults']:.2f}, best {s['best']['score']:.2f} "
-                  f"(trial {s['best']['trial']}).", "",
-                  "Best parameters: " + ", ".join(f"{k} = {v:.4g}" if isinstance(v, float)
-                                                  else f"{k} = {v}"
-                                                  for k, v in s["best"]["params"].items())]
-    if "compare" in results:
-        r = results["compare"]
-        lines += ["", f"### The best against the defaults on {r['mazes']} other classic mazes "
-                      f"x {SEEDS} seeds", "",
-                  "| config | runs | success | no touch | touches per run | exact wall map "
-                  "| median speedrun (s) | median explore (s) | mean score |",
-                  "|---|---|---|---|---|---|---|---|---|"]
-        for name in ("defaults", "best"):
-            m = r[name]
-            lines.append(f"| {name} | {m['runs']} | {batch.pct(m['success_rate'])} | "
-                         f"{batch.pct(m['no_touch_rate'])} | {m['touches_per_run']:.2f} | "
-                         f"{batch.pct(m['wall_map_exact_rate'])} | "
-                         f"{m['median_speedrun_time_s']} | {m['median_explore_time_s']} | "
-                         f"{m['score']:.2f} |")
-    if "throughput" in results:
-        t = results["throughput"]
-        lines += ["", f"### Trials per hour ({THROUGHPUT_TRIALS}-trial studies on 2 of the "
-                      f"tuning mazes, seed 0; medians of {REPEATS}, alternated)", "",
-                  "| processes | trials per hour | missions per hour |", "|---|---|---|"]
-        lines += [f"| {jobs} | {v['trials_per_hour']:.0f} | {v['missions_per_hour']:.0f} |"
-                  for jobs, v in t.items()]
-        lines.append(f"\n2 processes against 1: "
-                     f"{t['2']['trials_per_hour'] / t['1']['trials_per_hour']:.2f}x trials, "
-                     f"{t['2']['missions_per_hour'] / t['1']['missions_per_hour']:.2f}x missions")
-    if "dask" in results:
-        d = results["dask"]
-        lines += ["", f"### Batch through a local Dask cluster ({DASK_MAZES} generated 16x16 "
-                      f"mazes, ideal world; medians of {REPEATS}, alternated)", "",
-                  "| how | missions per minute |", "|---|---|",
-                  f"| `batch --jobs 2` | {d['jobs 2']:.1f} |",
-                  f"| `batch --scheduler` (a scheduler, 2 workers of 1 thread) | {d['dask']:.1f} |",
-                  "", f"Dask against processes: {d['dask'] / d['jobs 2']:.2f}x"]
+    render = {"study": study_lines, "compare": compare_lines, "throughput": throughput_lines,
+              "dask": dask_lines}
+    for phase in PHASES:
+        if result_path(phase).exists():
+            lines += render[phase](json.loads(result_path(phase).read_text()))
     write_section("tuning", "\n".join(lines))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--phase", nargs="+", choices=PHASES, default=list(PHASES))
+    parser.add_argument("--phase", nargs="*", choices=PHASES, default=list(PHASES),
+                        help="the phases to run (none: only rewrite the section)")
     args = parser.parse_args()
     OUT.mkdir(exist_ok=True)
     run = {"study": study_phase, "compare": compare_phase, "throughput": throughput_phase,
@@ -197,6 +207,7 @@ def main() -> None:
         result_path(phase).write_text(json.dumps(result, indent=1) + "\n")
         print(f"{phase}: {time.perf_counter() - start:.0f} s", flush=True)
         write()
+    write()
 
 
 if __name__ == "__main__":
