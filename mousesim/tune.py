@@ -323,8 +323,8 @@ def storage_problem(url: str | None) -> str | None:
 
 
 def _sampler(seed: int, worker: int) -> optuna.samplers.BaseSampler:
-    # TPE is Optuna's multi-objective sampler too (MOTPE), and does better than NSGA-II
-    # within the few hundred trials a tuning study affords
+    # TPE is Optuna's multi-objective sampler too (MOTPE); NSGA-II would spend a short
+    # study on its first generation (50 random trials by default)
     state = numpy.random.SeedSequence([seed, worker]).generate_state(1)[0]
     return optuna.samplers.TPESampler(seed=int(state))
 
