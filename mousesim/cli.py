@@ -458,6 +458,9 @@ def _tune_summary(study, objectives, n_mazes: int, n_seeds: int) -> str:
     c = tune.counts(study)
     lines = [f"study {study.study_name!r}: {c['complete'] + c['pruned']} trials finished "
              f"({c['pruned']} pruned, {c['fail']} failed) on {n_mazes} mazes x {n_seeds} seeds"]
+    errors = [t for t in study.get_trials(deepcopy=False) if tune.ERROR_ATTR in t.user_attrs]
+    if errors:
+        lines.append(f"  trial {errors[0].number} failed: {errors[0].user_attrs[tune.ERROR_ATTR]}")
     defaults = tune.defaults_trial(study)
     if defaults is not None:
         lines.append(f"  defaults (trial {defaults.number}): "

@@ -55,6 +55,7 @@ import dataclasses
 import hashlib
 import json
 import multiprocessing
+import signal
 import statistics
 import warnings
 from collections.abc import Callable, Sequence
@@ -67,6 +68,7 @@ from optuna.trial import TrialState
 from . import config as cfg
 from . import maze as mazes
 from .runner import TABLES, Mission, MissionConfig
+from .signals import STOP_SIGNALS
 
 #: The tuned parameters and their ranges.
 SEARCH_SPACE: dict[str, tuple[str, float, float]] = {
@@ -94,6 +96,8 @@ TOUCH_ROBUSTNESS_POINTS = 100.0 * TOUCH_SCORE / (BEST_MISSION_SCORE - FAILURE_SC
 OBJECTIVES = {"score": "maximize", "speed": "minimize", "robustness": "maximize"}
 OBJECTIVE_UNITS = {"score": "", "speed": "s", "robustness": "%"}
 DEFAULTS_ATTR = "defaults"
+ERROR_ATTR = "error"
+"""User attribute of a trial that failed: the error."""
 """User attribute of the trial that runs the base config's own parameters."""
 FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
 """Trials that count toward ``trials``: a pruned trial ran until it could not win."""
@@ -278,7 +282,16 @@ def _params_config(trial: optuna.Trial, base: MissionConfig) -> MissionConfig:
 
 def run_trial(trial: optuna.Trial, maze_list: Sequence[mazes.Maze], setup: StudySetup,
               base: MissionConfig, on_mission: Callable[[int], None] | None = None):
-    """The trial's objective values, each mission kept as a user attribute."""
+    """The trial's objective values, each mission kept as a user attribute (and an
+    error, which fails the trial, as ``error``)."""
+    try:
+        return _run_missions(trial, maze_list, setup, base, on_mission)
+    except Exception as error:
+        trial.set_user_attr(ERROR_ATTR, f"{type(error).__name__}: {error}")
+        raise
+
+
+def _run_missions(trial, maze_list, setup, base, on_mission):
     config = _params_config(trial, base)
     single_score = setup.objectives == ("score",)
     results = []
@@ -317,7 +330,9 @@ def storage_problem(url: str | None) -> str | None:
         return None
     try:
         optuna.storages.RDBStorage(url)
-    except Exception as error:  # a bad URL, a missing driver, a server that does not answer
+    except ImportError:
+        return "no database driver for it (PostgreSQL: pip install 'mousesim[postgres]')"
+    except Exception as error:  # a bad URL, a server that does not answer
         return f"{type(error).__name__}: {str(error).splitlines()[0]}"
     return None
 
@@ -358,7 +373,8 @@ def _load(job: Job) -> optuna.Study:
 def work(job: Job, on_trial: Callable[[optuna.Study], None] | None = None,
          on_mission: Callable[[int], None] | None = None) -> None:
     """Run trials until the study has ``trials`` finished ones (a worker process's body)."""
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    # a failed trial keeps its error (ERROR_ATTR), which the summary reports
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
     study = _load(job)
     maze_list = [mazes.load(f) for f in job.files]
     stop = optuna.study.MaxTrialsCallback(job.trials, states=FINISHED)
@@ -417,10 +433,29 @@ def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | No
     return study
 
 
+def _worker_init() -> None:
+    """Ctrl-C and a closed terminal are the parent's, which ends the pool (by SIGTERM)."""
+    for signum in STOP_SIGNALS:
+        if signum != signal.SIGTERM:
+            signal.signal(signum, signal.SIG_IGN)
+
+
+def _work_in_pool(job: Job) -> None:
+    # SIGTERM while trials run stops them as Ctrl-C would, so Optuna records the trial
+    # under way as failed, not running for ever; then the worker ends quietly
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        work(job)
+    except KeyboardInterrupt:
+        raise SystemExit(1) from None
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _work_in_processes(jobs: list[Job], study: optuna.Study,
                        on_trial: Callable[[optuna.Study], None] | None) -> None:
-    with multiprocessing.get_context("spawn").Pool(len(jobs)) as pool:
-        result = pool.map_async(work, jobs)
+    with multiprocessing.get_context("spawn").Pool(len(jobs), _worker_init) as pool:
+        result = pool.map_async(_work_in_pool, jobs)
         seen = -1
         while not result.ready():
             result.wait(POLL_S)

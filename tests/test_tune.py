@@ -3,6 +3,7 @@ worker, prunes what cannot win, resumes after a kill, and writes a config that r
 what the trial ran."""
 
 import json
+import signal
 import statistics
 import subprocess
 import sys
@@ -285,3 +286,33 @@ def test_killed_study_resumes_and_best_toml_changes_the_run(tmp_path):
     a = Mission(maze, default, seed=0).run()
     b = Mission(maze, tuned, seed=0).run()
     assert a["explore"]["distance_m"] != b["explore"]["distance_m"]
+
+
+def test_a_stopped_study_on_two_processes_ends_cleanly_and_resumes(tmp_path):
+    files = _mazes(tmp_path)
+    journal, out = tmp_path / "s.journal", tmp_path / "best.toml"
+    command = [sys.executable, "-m", "mousesim", "tune", "--mazes", *map(str, files),
+               "--trials", "8", "--jobs", "2", "--journal", str(journal), "--out", str(out)]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def started():
+        try:
+            return journal.exists() and any(t.state.is_finished() for t in _trials(journal))
+        except KeyError:
+            return False
+
+    deadline = time.time() + 300
+    while time.time() < deadline and not started():
+        time.sleep(0.3)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert err.strip() == "mousesim: interrupted; the same command resumes the study"
+    assert not out.exists()
+    # the trials cut short are failed (not left running), and do not count
+    states = [t.state for t in _trials(journal)]
+    assert optuna.trial.TrialState.FAIL in states
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+    assert result.returncode == 0, result.stderr
+    finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    assert sum(t.state in finished for t in _trials(journal)) >= 8 and out.exists()
