@@ -260,8 +260,8 @@ class CannotWinPruner(optuna.pruners.BasePruner):
     def prune(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> bool:
         step = trial.last_step
         best = best_score(study)
-        if step is None or best is None:
-            return False
+        if step is None or best is None or step + 1 >= self.missions:
+            return False  # nothing run yet, nothing to beat, or nothing left to save
         done = step + 1
         bound = (trial.intermediate_values[step] * done
                  + BEST_MISSION_SCORE * (self.missions - done)) / self.missions

@@ -194,6 +194,9 @@ def test_the_pruner_stops_only_a_trial_that_cannot_win():
     study.optimize(objective([FAILURE_SCORE, 990.0, 990.0, 990.0]), n_trials=1)
     assert study.trials[-1].state == optuna.trial.TrialState.PRUNED
     assert list(study.trials[-1].intermediate_values) == [0]
+    # a trial that ran every mission completes, even below the best: nothing to save
+    study.optimize(objective([900.0, 900.0, 900.0, 900.0]), n_trials=1)
+    assert study.trials[-1].state == optuna.trial.TrialState.COMPLETE
     # after 980, 880 and 800 a perfect last mission makes 915, below 917.5
     study.optimize(objective([980.0, 880.0, 800.0, BEST_MISSION_SCORE]), n_trials=1)
     assert study.trials[-1].state == optuna.trial.TrialState.PRUNED
