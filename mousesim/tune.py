@@ -250,8 +250,9 @@ class CannotWinPruner(optuna.pruners.BasePruner):
     left scored :data:`BEST_MISSION_SCORE`, the trial would end at
     ``(mean * done + BEST * left) / missions``; when even that is below the best
     finished trial's score the trial is clearly losing (a failed mission, -1000,
-    does it at once) and is pruned. A pruned trial could never have been the best,
-    so pruning never changes the study's result, only its cost.
+    does it at once) and is pruned. A pruned trial could never have been the best:
+    pruning saves its missions and discards nothing better. A trial that has run
+    every mission completes.
     """
 
     def __init__(self, missions: int):
