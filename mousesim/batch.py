@@ -19,6 +19,7 @@ import statistics
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from . import cluster
 from . import maze as mazes
 from .errors import InputError
 from .runner import Mission, MissionConfig
@@ -48,8 +49,6 @@ def _failed_row(path: str, failure: str) -> dict:
 
 
 Job = tuple  # (path, config, seed, strategy) and, on a cluster, the file's bytes
-CONNECT_TIMEOUT_S = 10
-"""How long to wait for a Dask scheduler that does not answer."""
 
 
 def run_one(job: Job) -> dict:
@@ -122,16 +121,9 @@ def _with_content(job: Job) -> Job:
 
 def _run_on_cluster(work: list[Job], scheduler: str,
                     progress: Callable[[dict], None] | None) -> list[dict]:
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise InputError(None, None, "--scheduler needs Dask's distributed package: "
-                         "pip install 'mousesim[cluster]'") from None
-    try:
-        client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
-    except (OSError, ValueError) as error:
-        raise InputError(None, None, f"--scheduler {scheduler}: cannot connect: "
-                         f"{str(error).splitlines()[0]}") from None
+    client = cluster.connect(scheduler)
+    from distributed import as_completed
+
     with client:
         futures = client.map(run_one, [_with_content(job) for job in work], pure=False)
         position = {future.key: i for i, future in enumerate(futures)}

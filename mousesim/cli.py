@@ -439,7 +439,7 @@ def cmd_tune(args) -> int:
         study = tune.tune(files, args.trials, jobs=args.jobs, storage=args.storage,
                           study_name=args.study, base=base, seed=args.seed, seeds=args.seeds,
                           objectives=objectives, default_path=Path(args.journal),
-                          on_trial=on_trial, on_mission=on_mission)
+                          on_trial=on_trial, on_mission=on_mission, scheduler=args.scheduler)
     except tune.StudyMismatch as error:
         raise UsageError(str(error)) from None
     except KeyboardInterrupt as stop:
@@ -671,6 +671,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mazes", nargs="+", required=True, metavar="PATH")
     p.add_argument("--trials", type=int, required=True, help="completed trials to reach")
     p.add_argument("--jobs", type=int, default=1, help="worker processes sharing the study")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the --jobs workers as tasks on this Dask cluster (its machines "
+                        "must all reach the storage)")
     p.add_argument("--storage", help="an RDB URL (postgresql://...) or a journal file path "
                    "(default: --journal)")
     p.add_argument("--journal", default="out/tune.journal", help="the default journal file")

@@ -57,6 +57,8 @@ import json
 import multiprocessing
 import signal
 import statistics
+import time
+import uuid
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -65,6 +67,7 @@ import numpy
 import optuna
 from optuna.trial import TrialState
 
+from . import cluster
 from . import config as cfg
 from . import maze as mazes
 from .runner import TABLES, Mission, MissionConfig
@@ -230,17 +233,20 @@ def _difference(key: str, stored, wanted) -> str:
 def check_setup(study: optuna.Study, setup: StudySetup) -> None:
     """Record the setup of a new study; refuse to continue one made with another."""
     wanted, stored = setup.attrs(), study.user_attrs
-    if not study.trials and not any(key in stored for key in wanted):
-        for key, value in wanted.items():
-            study.set_user_attr(key, value)
-        return
-    for key, value in wanted.items():
-        if stored.get(key) != value:
-            difference = _difference(key, stored.get(key), value)
+    # a study with trials and no setup was made before setups were recorded; one whose
+    # setup is being recorded by another worker right now has part of it, and no trials
+    recorded = [key for key in wanted if key in stored] or (list(wanted) if study.trials
+                                                            else [])
+    for key in recorded:
+        if stored.get(key) != wanted[key]:
+            difference = _difference(key, stored.get(key), wanted[key])
             raise StudyMismatch(
                 f"study {study.study_name!r} was made with {difference}: its scores do not "
                 "compare with this setup's. Use --study NAME for a new study (or another "
                 "--journal)")
+    for key in wanted:
+        if key not in recorded:
+            study.set_user_attr(key, wanted[key])
 
 
 class CannotWinPruner(optuna.pruners.BasePruner):
@@ -353,6 +359,8 @@ class Job:
     default_path: Path
     study_name: str
     files: tuple[str, ...]
+    maze_data: tuple[bytes, ...]
+    """Each file's content: a worker on another machine need not see the files."""
     trials: int
     base: MissionConfig
     setup: StudySetup
@@ -372,14 +380,18 @@ def _load(job: Job) -> optuna.Study:
 
 
 def work(job: Job, on_trial: Callable[[optuna.Study], None] | None = None,
-         on_mission: Callable[[int], None] | None = None) -> None:
-    """Run trials until the study has ``trials`` finished ones (a worker process's body)."""
+         on_mission: Callable[[int], None] | None = None,
+         should_stop: Callable[[], bool] | None = None) -> None:
+    """Run trials until the study has ``trials`` finished ones, or ``should_stop`` says so
+    after a trial (a worker's body)."""
     # a failed trial keeps its error (ERROR_ATTR), which the summary reports
     optuna.logging.set_verbosity(optuna.logging.ERROR)
     study = _load(job)
-    maze_list = [mazes.load(f) for f in job.files]
+    maze_list = [mazes.loads(data, f) for f, data in zip(job.files, job.maze_data)]
     stop = optuna.study.MaxTrialsCallback(job.trials, states=FINISHED)
     callbacks = [stop] + ([lambda s, _t: on_trial(s)] if on_trial else [])
+    if should_stop:
+        callbacks.append(lambda s, _t: s.stop() if should_stop() else None)
     # a trial that raises is recorded as failed, and the study goes on
     study.optimize(lambda t: run_trial(t, maze_list, job.setup, job.base, on_mission),
                    callbacks=callbacks, n_trials=job.trials, catch=(Exception,))
@@ -400,7 +412,7 @@ def open_study(files: Sequence[Path], *, storage: str | None, study_name: str,
         study.set_metric_names(list(objectives))
     if not study.trials:
         defaults = {name: getattr(base.firmware, name) for name in SEARCH_SPACE}
-        study.enqueue_trial(defaults, user_attrs={DEFAULTS_ATTR: True})
+        study.enqueue_trial(defaults, user_attrs={DEFAULTS_ATTR: True}, skip_if_exists=True)
     return study, setup
 
 
@@ -409,22 +421,28 @@ def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | No
          seeds: int = 1, objectives: Sequence[str] = ("score",),
          default_path: Path = Path("out/tune.journal"),
          on_trial: Callable[[optuna.Study], None] | None = None,
-         on_mission: Callable[[int], None] | None = None) -> optuna.Study:
+         on_mission: Callable[[int], None] | None = None,
+         scheduler: str | None = None) -> optuna.Study:
     """Run (or resume) the study until it has ``trials`` finished trials.
 
     Missions run with the imperfection seeds ``0 .. seeds - 1``; ``seed`` seeds the
     samplers. With
     ``jobs`` > 1 the trials run in that many processes and ``on_trial`` is called
     from here as the study grows; ``on_mission`` (the missions of the trial under
-    way) only with one job."""
+    way) only with one job. With ``scheduler`` the ``jobs`` workers are tasks on that
+    Dask cluster (whose machines must all reach the storage: an RDB URL, or a journal
+    on a filesystem they share)."""
     base = base or MissionConfig()
     study, setup = open_study(files, storage=storage, study_name=study_name, base=base,
                               seeds=range(seeds), objectives=objectives,
                               default_path=default_path)
-    jobs_of = [Job(storage, default_path, study_name, tuple(map(str, files)), trials, base,
-                   setup, seed, i) for i in range(jobs)]
+    data = tuple(Path(f).read_bytes() for f in files)
+    jobs_of = [Job(storage, default_path, study_name, tuple(map(str, files)), data, trials,
+                   base, setup, seed, i) for i in range(jobs)]
     if finished(study) < trials:
-        if jobs <= 1:
+        if scheduler:
+            _work_on_cluster(jobs_of, study, on_trial, scheduler)
+        elif jobs <= 1:
             work(jobs_of[0], on_trial, on_mission)
         else:
             _work_in_processes(jobs_of, study, on_trial)
@@ -457,14 +475,54 @@ def _work_in_processes(jobs: list[Job], study: optuna.Study,
                        on_trial: Callable[[optuna.Study], None] | None) -> None:
     with multiprocessing.get_context("spawn").Pool(len(jobs), _worker_init) as pool:
         result = pool.map_async(_work_in_pool, jobs)
-        seen = -1
-        while not result.ready():
+
+        def done() -> bool:
             result.wait(POLL_S)
-            count = len(study.get_trials(deepcopy=False))
-            if on_trial and count != seen:
-                seen = count
-                on_trial(study)
+            return result.ready()
+
+        _watch(done, study, on_trial)
         result.get()  # a worker's error is raised here
+
+
+def _watch(done: Callable[[], bool], study: optuna.Study,
+           on_trial: Callable[[optuna.Study], None] | None) -> None:
+    """Until ``done()`` (which waits a poll's time), call ``on_trial`` as the study grows."""
+    seen = -1
+    while not done():
+        count = len(study.get_trials(deepcopy=False))
+        if on_trial and count != seen:
+            seen = count
+            on_trial(study)
+
+
+def _work_until_stopped(job: Job, stop_event: str) -> None:
+    """A worker on a cluster: it stops after its trial under way once the event is set
+    (Dask cannot interrupt a running task)."""
+    from distributed import Event
+
+    event = Event(stop_event)
+    work(job, should_stop=event.is_set)
+
+
+def _work_on_cluster(jobs: list[Job], study: optuna.Study,
+                     on_trial: Callable[[optuna.Study], None] | None, scheduler: str) -> None:
+    from distributed import Event
+
+    with cluster.connect(scheduler) as client:
+        stop = Event(f"mousesim-tune-stop-{uuid.uuid4().hex}")
+        futures = [client.submit(_work_until_stopped, job, stop.name, pure=False)
+                   for job in jobs]
+
+        def done() -> bool:
+            time.sleep(POLL_S)
+            return all(f.done() for f in futures)
+
+        try:
+            _watch(done, study, on_trial)
+            client.gather(futures)  # a worker's error is raised here
+        except BaseException:
+            stop.set()  # the workers end their trials under way, then stop
+            raise
 
 
 def defaults_trial(study: optuna.Study) -> optuna.trial.FrozenTrial | None:

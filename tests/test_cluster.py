@@ -125,3 +125,22 @@ def test_batch_on_a_cluster_from_the_command_line(tmp_path):
     assert result.returncode == 2
     assert result.stderr.startswith(f"mousesim: error: --scheduler {address}: cannot connect")
     assert "Traceback" not in result.stderr
+
+
+def test_tune_workers_on_a_dask_cluster_share_the_study(tmp_path, capsys):
+    from mousesim import cli
+
+    files = _maze_files(tmp_path, (7,))
+    journal, out = tmp_path / "s.journal", tmp_path / "best.toml"
+    with dask_cluster(workers=2) as (address, _):
+        status = cli.main(["tune", "--mazes", str(files[0]), "--trials", "5", "--jobs", "2",
+                           "--scheduler", address, "--journal", str(journal), "--out", str(out)])
+    assert status == 0, capsys.readouterr().err
+    study = optuna.load_study(study_name="mousesim",
+                              storage=tune.storage_for(str(journal), journal))
+    assert _finished(study) >= 5 and out.exists()
+    # the cluster's two workers ran trials at the same time, each drawing its own
+    spans = [(t.datetime_start, t.datetime_complete) for t in study.trials]
+    assert any(a[0] < b[1] and b[0] < a[1] for i, a in enumerate(spans) for b in spans[i + 1:])
+    drawn = [tuple(sorted(t.params.items())) for t in study.trials]
+    assert len(set(drawn)) == len(drawn)
