@@ -99,9 +99,9 @@ TOUCH_ROBUSTNESS_POINTS = 100.0 * TOUCH_SCORE / (BEST_MISSION_SCORE - FAILURE_SC
 OBJECTIVES = {"score": "maximize", "speed": "minimize", "robustness": "maximize"}
 OBJECTIVE_UNITS = {"score": "", "speed": "s", "robustness": "%"}
 DEFAULTS_ATTR = "defaults"
+"""User attribute of the trial that runs the base config's own parameters."""
 ERROR_ATTR = "error"
 """User attribute of a trial that failed: the error."""
-"""User attribute of the trial that runs the base config's own parameters."""
 FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
 """Trials that count toward ``trials``: a pruned trial ran until it could not win."""
 HEARTBEAT_S = 10
