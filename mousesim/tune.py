@@ -426,12 +426,11 @@ def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | No
     """Run (or resume) the study until it has ``trials`` finished trials.
 
     Missions run with the imperfection seeds ``0 .. seeds - 1``; ``seed`` seeds the
-    samplers. With
-    ``jobs`` > 1 the trials run in that many processes and ``on_trial`` is called
-    from here as the study grows; ``on_mission`` (the missions of the trial under
-    way) only with one job. With ``scheduler`` the ``jobs`` workers are tasks on that
-    Dask cluster (whose machines must all reach the storage: an RDB URL, or a journal
-    on a filesystem they share)."""
+    samplers. With ``jobs`` > 1 the trials run in that many processes and ``on_trial``
+    is called from here as the study grows; ``on_mission`` (the missions of the trial
+    under way) only with one job. With ``scheduler`` the ``jobs`` workers are tasks on
+    that Dask cluster (whose machines must all reach the storage: an RDB URL, or a
+    journal on a filesystem they share)."""
     base = base or MissionConfig()
     study, setup = open_study(files, storage=storage, study_name=study_name, base=base,
                               seeds=range(seeds), objectives=objectives,
