@@ -658,7 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the missions on this Dask cluster instead (pip install "
-                        "'mousesim[cluster]'); --jobs is then the cluster's")
+                        "'mousesim[cluster]'); --jobs is not used then")
     p.add_argument("--seed", type=int, default=0, help="seed of every run's imperfections")
     p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
     p.add_argument("--time-limit", type=float, help="simulated seconds per run (default 600)")
