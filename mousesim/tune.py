@@ -165,9 +165,14 @@ def suggest(trial: optuna.Trial) -> dict:
     return params
 
 
+def _parts(config: MissionConfig) -> dict:
+    """``{table name: dataclass}`` of a mission config, as the config module writes them."""
+    return {name: getattr(config, name) for name in TABLES}
+
+
 def config_tables(config: MissionConfig) -> dict:
     """The config as TOML tables (plain dicts), every value set."""
-    return cfg.tables_of({name: getattr(config, name) for name in TABLES})
+    return cfg.tables_of(_parts(config))
 
 
 def file_digest(path: Path) -> str:
@@ -280,13 +285,6 @@ def best_score(study: optuna.Study) -> float | None:
     return max(values) if values else None
 
 
-def _params_config(trial: optuna.Trial, base: MissionConfig) -> MissionConfig:
-    params = suggest(trial)
-    if trial.user_attrs.get(DEFAULTS_ATTR):
-        return base  # each mouse keeps its own table, as the base config has it
-    return base.with_firmware(**params)
-
-
 def run_trial(trial: optuna.Trial, maze_list: Sequence[mazes.Maze], setup: StudySetup,
               base: MissionConfig, on_mission: Callable[[int], None] | None = None):
     """The trial's objective values, each mission kept as a user attribute (and an
@@ -299,7 +297,7 @@ def run_trial(trial: optuna.Trial, maze_list: Sequence[mazes.Maze], setup: Study
 
 
 def _run_missions(trial, maze_list, setup, base, on_mission):
-    config = _params_config(trial, base)
+    config = tuned_config(trial, base, suggest(trial))
     single_score = setup.objectives == ("score",)
     results = []
     for maze, (name, _digest) in zip(maze_list, setup.mazes):
@@ -540,11 +538,13 @@ def best_trials(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
     return sorted(study.best_trials, key=lambda t: t.number)
 
 
-def tuned_config(trial: optuna.trial.FrozenTrial, base: MissionConfig) -> MissionConfig:
-    """The mission config a trial ran: its parameters on both mice (none for the defaults)."""
+def tuned_config(trial: optuna.trial.BaseTrial, base: MissionConfig,
+                 params: dict | None = None) -> MissionConfig:
+    """The mission config a trial runs (``params``, its parameters by default) on both
+    mice; the defaults' trial runs the base config, each mouse keeping its own table."""
     if trial.user_attrs.get(DEFAULTS_ATTR):
         return base
-    return base.with_firmware(**trial.params)
+    return base.with_firmware(**(trial.params if params is None else params))
 
 
 def config_toml(trial: optuna.trial.FrozenTrial, base: MissionConfig, header: str) -> str:
@@ -553,8 +553,7 @@ def config_toml(trial: optuna.trial.FrozenTrial, base: MissionConfig, header: st
     tuned = tuned_config(trial, base)
     names = ", ".join(sorted(SEARCH_SPACE))
     comment = [f"# {header}", f"# tuned in [firmware] (and [halfsize] where it has them): {names}"]
-    return "\n".join(comment) + "\n\n" + cfg.to_toml(
-        {name: getattr(tuned, name) for name in TABLES})
+    return "\n".join(comment) + "\n\n" + cfg.to_toml(_parts(tuned))
 
 
 def describe_values(trial: optuna.trial.FrozenTrial, objectives: Sequence[str]) -> str:
