@@ -106,6 +106,10 @@ class Straight:
     along_errors: list[float] = field(default_factory=list)
     """The latest fresh front rangings' errors along the straight beyond the deadband
     (m, + the cells lie further on), in a row."""
+    driven: bool = False
+    """It has driven a period. It hands over to its smooth turn only after that: the
+    planner counts the cells between periods, and a straight that a long turn left the
+    mouse past would otherwise end unseen, its cell never counted."""
     handover_pwm: int | None = None
 
     def start(self, m: Motion, handover_pwm: int | None) -> None:
@@ -143,9 +147,10 @@ class Straight:
         odo, cfg = m.odometry, m.config
         r = cfg.geometry.wheel_radius_m
         travelled = odo.travelled(self.ref)
-        if self.turn_m is not None and travelled >= self.turn_m:
+        if self.turn_m is not None and travelled >= self.turn_m and self.driven:
             self.handover_pwm = self.max_pwm
             return None
+        self.driven = True
         odo.lateral.dead_reckon(travelled)
         speed = m.wheel_speed(travelled / odo.m_per_count)
         base = min(self.max_pwm, cfg.min_pwm + self.accel * (odo.t - self.t0))

@@ -144,3 +144,20 @@ def test_clear_stops_the_motors():
     layers.motion.clear()
     assert layers.motion.idle and not layers.motion.queue
     assert layers.motion.update(layers.readings, 0.002) == (0, 0)
+
+
+
+def test_a_straight_a_long_turn_ran_past_drives_a_period_before_it_hands_over():
+    """A turn that ran on into the short straight after it: the straight's sense point
+    and its own turn's start are both behind the mouse when it begins. It still drives
+    one period, so that the planner sees it and counts its cell, before it hands over."""
+    layers = Layers(open_maze(3, 3))
+    motion = layers.motion
+    motion.ahead_m = 0.8 * CELL  # past the sense point (0.64 cells) and the turn (0.70)
+    motion.run(Straight(70, 600.0, end_m=CELL, into_turn=True), SmoothTurn(1))
+    straight = motion.current
+    assert straight.next_sense_m <= 0 and straight.turn_m <= 0
+    assert motion.update(layers.readings, 0.002) != (0, 0)
+    assert motion.current is straight
+    motion.update(layers.readings, 0.002)
+    assert isinstance(motion.current, SmoothTurn)
