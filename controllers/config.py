@@ -274,6 +274,9 @@ class FirmwareConfig:
     turn's curvature through the motors' lag."""
     celebration_s: float = 5.0
     celebration_pwm: int = 40
+    learn_motor_balance: bool = True
+    """Measure each motor's speed per PWM while cruising and trim the duties so that the
+    two drive alike (controllers/balance.py); false drives the PIDs' duties as they are."""
     geometry: Geometry = field(default_factory=Geometry, metadata={"configurable": False})
     """Set by the simulator from the maze and the mouse model, not by a config file."""
 

@@ -538,4 +538,5 @@ class MouseFirmware:
             self.walls.visited_snapshot(), planner.flood_snapshot(),
             steering.wall_pid.snapshot(), steering.enc_pid.snapshot(), planner.planned_path,
             self.config.strategy, planner.leg_index, planner.proof_given_up,
-            planner.turn_log_snapshot(), self.message, self._oled, odo.pose())
+            planner.turn_log_snapshot(), self.message, self._oled, odo.pose(),
+            self.motion.motor_gains)

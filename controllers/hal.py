@@ -131,6 +131,9 @@ class Telemetry(NamedTuple):
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Where the firmware believes the mouse is: x, y in the maze frame (m, from the
     maze's south-west corner) and the heading (rad, 0 east, anticlockwise)."""
+    motor_gains: tuple[float, float] = (1.0, 1.0)
+    """Each motor's speed per PWM against the pair's mean (left, right), as measured
+    cruising and trimmed for; 1, 1 until measured, or with the balance switched off."""
 
 
 class Firmware(Protocol):

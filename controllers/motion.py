@@ -25,6 +25,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
+from .balance import BALANCE_SETTLE_CELLS, MotorBalance
 from .config import (
     ARC_KD_S,
     ARC_MAX_LENGTHS,
@@ -158,6 +159,7 @@ class Straight:
                     > CRUISE_RAMP_FACTOR * (cfg.base_pwm - cfg.min_pwm) / self.accel)
         if cruising and self.stop_m is None and self.turn_m is None:
             m.stats.sample_cruise(speed / (cfg.base_pwm - cfg.min_pwm))
+            m.cruising = travelled >= m.balance_settle_m
         if self.turn_m is not None and self.max_pwm > cfg.search_turn_pwm:
             # brake to the smooth turn's speed by where it begins
             base = min(base, m.braking.pwm(base, (self.turn_m - travelled) / r, speed,
@@ -374,6 +376,11 @@ class Motion:
         self.yaw_window = RateWindow(RATE_WINDOW_SAMPLES)
         self._counts_per_rev = g.counts_per_wheel_rev
         self.stats = MotionStats()
+        self.balance = MotorBalance(config.min_pwm) if config.learn_motor_balance else None
+        self.cruising = False
+        """This period's move is a search straight cruising, settled: its counts measure
+        the motors."""
+        self.balance_settle_m = BALANCE_SETTLE_CELLS * g.cell_m
         self.current: Straight | SmoothTurn | Spin | None = None
         self.queue: deque = deque()
         self.ahead_m = 0.0
@@ -426,9 +433,20 @@ class Motion:
     # -- each control period ---------------------------------------------------------
 
     def update(self, readings: Readings, dt: float) -> PWM:
-        """The motors' PWM for this period. A move that ends at speed hands over to the
-        next, driven in the same period; one that ends at rest leaves the motors off
-        for this period while the next starts."""
+        """The motors' PWM for this period, trimmed for the motors' balance. A move that
+        ends at speed hands over to the next, driven in the same period; one that ends
+        at rest leaves the motors off for this period while the next starts."""
+        odo, balance = self.odometry, self.balance
+        if balance is not None:
+            balance.observe(odo.encoders, odo.t)
+        self.cruising = False
+        pwm = self._drive(readings, dt)
+        if balance is None:
+            return pwm
+        return balance.command(pwm, odo.encoders, odo.t, self.cruising)
+
+    def _drive(self, readings: Readings, dt: float) -> PWM:
+        """The move under way's PWM for this period, untrimmed."""
         while self.current is not None:
             pwm = self.current.drive(self, readings, dt)
             if pwm is not None:
@@ -444,6 +462,11 @@ class Motion:
             if handover is None:
                 break
         return 0, 0
+
+    @property
+    def motor_gains(self) -> tuple[float, float]:
+        """The motors' measured gains (left, right) the duties are trimmed for."""
+        return self.balance.gains if self.balance is not None else (1.0, 1.0)
 
     def wheel_speed(self, progress_counts: float) -> float:
         """Wheel speed (rad/s) along the move, from the last few periods' counts."""

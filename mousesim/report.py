@@ -29,6 +29,7 @@ def format_summary(report: dict) -> str:
                      f"goal {'reached' if speedrun['reached_goal'] else 'not reached'}"),
         ("touches", str(report["touches"])),
         ("wall errors", str(report["wall_map_errors"])),
+        ("motors", _motors(report.get("motors"))),
         ("time", f"{_fmt(report['sim_time_s'], ' s simulated')} in "
                  f"{_fmt(report['wall_time_s'], ' s', 1)} "
                  f"({_fmt(report['real_time_factor'], 'x real time')}), "
@@ -36,6 +37,14 @@ def format_summary(report: dict) -> str:
     ]
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"{name:>{width}}  {text}" for name, text in rows)
+
+
+def _motors(motors: dict | None) -> str:
+    if motors is None:
+        return "-"
+    (fl, fr), (gl, gr) = motors["drive_factors"], motors["measured_gains"]
+    return (f"drive factors {fl:.3f} / {fr:.3f} (left / right), speed per PWM as the "
+            f"firmware measured it {gl:.3f} / {gr:.3f} of their mean")
 
 
 def format_mms_summary(report: dict) -> str:

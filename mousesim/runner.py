@@ -317,6 +317,12 @@ class Mission:
             # proven: the contest's time ran short and the mouse went home unproven
             "proof_given_up": telemetry.proof_given_up,
             "wall_map_errors": wall_map_errors(telemetry.walls, self.maze, telemetry.visited),
+            "motors": {
+                # the simulated pair's drive factors, and what the firmware made of them:
+                # each motor's speed per PWM above the dead band against the pair's mean
+                "drive_factors": [round(f, 4) for f in sim.motor_factors],
+                "measured_gains": [round(g, 4) for g in telemetry.motor_gains],
+            },
             "sim_time_s": round(t, 4),
             "wall_time_s": round(wall_time, 3),
             "real_time_factor": round(t / wall_time, 3) if wall_time > 0 else None,

@@ -16,8 +16,10 @@ PWM_PER_RAD_S, DEAD_BAND, LAG_S = 2.6, 22, 0.04
 
 
 class KinematicMouse:
-    def __init__(self, maze, dt=0.002):
+    def __init__(self, maze, dt=0.002, motor_factors=(1.0, 1.0)):
         self.maze, self.dt = maze, dt
+        self.motor_factors = motor_factors
+        """Each motor's drive factor, on the duty it is given (as the simulator's)."""
         self.x, self.y, self.yaw = 0.5 * CELL, 0.5 * CELL, math.pi / 2
         self.w = [0.0, 0.0]  # wheel speeds (rad/s)
         self.angle = [0.0, 0.0]
@@ -66,7 +68,8 @@ class KinematicMouse:
 
     def step(self, command):
         for i, pwm in enumerate((command.pwm_left, command.pwm_right)):
-            drive = max(0.0, abs(pwm) - DEAD_BAND) / PWM_PER_RAD_S * math.copysign(1, pwm)
+            duty = self.motor_factors[i] * abs(pwm)
+            drive = max(0.0, duty - DEAD_BAND) / PWM_PER_RAD_S * math.copysign(1, pwm)
             self.w[i] += (drive - self.w[i]) * self.dt / LAG_S
             self.angle[i] += self.w[i] * self.dt
         v = WHEEL_R * (self.w[0] + self.w[1]) / 2

@@ -24,10 +24,11 @@ def recorded(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def touching(tmp_path_factory):
-    """A run whose motors differ by 30%: it touches walls."""
+    """A run whose motors differ by 30%, untrimmed: it touches walls."""
     folder = tmp_path_factory.mktemp("touching")
     config = folder / "mismatch.toml"
-    config.write_text("[sim]\nmotor_factors = [1.15, 0.85]\n[run]\ntime_limit_s = 40\n")
+    config.write_text("[sim]\nmotor_factors = [1.15, 0.85]\n[run]\ntime_limit_s = 40\n"
+                      "[firmware]\nlearn_motor_balance = false\n")
     path = folder / "run.rrd"
     mission = Mission(mazegen.generate(7, 5, 5), load_config(config, "ideal"), seed=1,
                       observer=Recorder(path))
@@ -57,6 +58,7 @@ EXPECTED = {
     "/mouse/wheel_speed": "rerun.archetypes.Scalars",
     "/firmware/pid/wall": "rerun.archetypes.Scalars",
     "/firmware/pid/encoder": "rerun.archetypes.Scalars",
+    "/firmware/motor_gains": "rerun.archetypes.Scalars",
     "/firmware/state": "rerun.archetypes.TextLog",
     "/firmware/turns": "rerun.archetypes.TextLog",
     "/firmware/oled": "rerun.archetypes.TextDocument",
@@ -217,6 +219,14 @@ def test_the_motors_voltage_is_the_battery_times_the_duty(recorded):
     amps = np.array([a for _, a in _rows(path, "/mouse/motors/current", "Scalars:scalars")])
     # an N20 of this class stalls at well under an amp at 7.4 V
     assert 0.02 < np.abs(amps).max() < 1.0
+
+
+def test_the_motor_gains_plotted_end_on_the_reports(recorded):
+    path, report = recorded[:2]
+    gains = [g for _, g in _rows(path, "/firmware/motor_gains", "Scalars:scalars")]
+    assert gains[0] == [1.0, 1.0]  # not measured yet
+    assert gains[-1] == pytest.approx(report["motors"]["measured_gains"], abs=1e-4)
+    assert gains[-1] != [1.0, 1.0]
 
 
 def test_the_speed_profile_runs_to_the_reports_speedrun_distance(recorded):

@@ -12,6 +12,8 @@ Entity paths mirror the world:
 - ``mouse/motors/pwm`` (the command, -255..255), ``mouse/motors/voltage`` (V across
   each motor), ``mouse/motors/current`` (A), ``mouse/battery`` (V under load);
 - ``firmware/pid/wall`` and ``firmware/pid/encoder``: the series error, p, i, d, output;
+- ``firmware/motor_gains``: each motor's speed per PWM against the pair's mean, as the
+  firmware measured it and trims the duties for (left, right; 1 until measured);
 - ``firmware/pose_error``: the firmware's pose less the true one, along the true
   heading and across it (mm, + ahead and + left) and in heading (degrees, + anticlockwise);
 - ``firmware/state`` (text log of FSM changes, srTurning/srDriving included),
@@ -76,6 +78,9 @@ MARKER_CELLS, ARROW_CELLS = 0.12, 0.35
 GRID_SPEED_MPS = 0.2
 """The speed profile's horizontal grid lines, every this many m/s."""
 GRID_LABEL_OFFSET_M, GRID_LABEL_RISE_MPS = 0.15, 0.04
+REPORT_ROUNDING_M = 5e-5
+"""The run report gives distances to 0.1 mm: the goal's tick may lie this far past the
+speedrun distance the profile is cut at."""
 """Their labels: this far right of the start, this much above their lines."""
 MM_PER_M = 1000.0
 SITE_Z_AXIS = [2, 5, 8]
@@ -129,6 +134,8 @@ def default_blueprint() -> rrb.Blueprint:
         rrb.Tabs(
             rrb.TimeSeriesView(name="wall-centering PID", origin="firmware/pid/wall"),
             rrb.TimeSeriesView(name="encoder PID", origin="firmware/pid/encoder"),
+            rrb.TimeSeriesView(name="motor balance (speed per PWM / mean)",
+                               origin="firmware/motor_gains"),
         ),
         rrb.Tabs(
             rrb.TimeSeriesView(name="ToF (mm)", origin="mouse/tof"),
@@ -379,6 +386,8 @@ class Recorder:
             colors=[[230, 90, 90], [90, 200, 120], [160, 130, 255]]), static=True)
         for pid_name in ("wall", "encoder"):
             log(f"firmware/pid/{pid_name}", rr.SeriesLines(names=PID_TERMS), static=True)
+        log("firmware/motor_gains", rr.SeriesLines(names=["left", "right"], colors=[LEFT, RIGHT]),
+            static=True)
         for root in ("map", "speedrun"):
             log(root, NORTH_UP, static=True)
         log("speedrun/profile", rr.LineStrips2D.from_fields(colors=TRUTH, radii=0.004),
@@ -510,7 +519,7 @@ class Recorder:
                   [tof[name] for name in self._tof_names], readings.encoders,
                   truth.wheel_speed, truth.speed, (command.pwm_left, command.pwm_right),
                   sim.motor_volts, sim.motor_currents, sim.supply_v, telemetry.pid_wall,
-                  telemetry.pid_encoder)
+                  telemetry.pid_encoder, telemetry.motor_gains)
         self._samples.append(sample)
         if telemetry.phase == RACE:
             self._sample_profile(sim, truth.speed)
@@ -542,7 +551,7 @@ class Recorder:
             return
         (t, spatial, position, quaternion, yaw, believed, tof_origin, tof_direction, tof_mm,
          encoders, wheel_speed, speed, pwm, volts, amps, battery, pid_wall,
-         pid_encoder) = zip(*samples)
+         pid_encoder, motor_gains) = zip(*samples)
         n, k = len(samples), len(self._tof_names)
         times = [rr.TimeColumn(TIMELINE, duration=np.asarray(t))]
         send = self.rec.send_columns
@@ -594,7 +603,8 @@ class Recorder:
                                (amps, "mouse/motors/current"), (battery, "mouse/battery"),
                                (error, "firmware/pose_error"),
                                (pid_wall, "firmware/pid/wall"),
-                               (pid_encoder, "firmware/pid/encoder")):
+                               (pid_encoder, "firmware/pid/encoder"),
+                               (motor_gains, "firmware/motor_gains")):
             send(entity, indexes=plots,
                  columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
         if self._profile:
@@ -632,7 +642,7 @@ class Recorder:
         self.rec.log("speedrun/profile", rr.LineStrips2D([points]))
         top = max(GRID_SPEED_MPS, max(v for _, v in points))
         end = points[-1][0]
-        cells = [(d, cell) for d, cell in self._profile_cells if d <= end + 1e-9]
+        cells = [(d, cell) for d, cell in self._profile_cells if d <= end + REPORT_ROUNDING_M]
         self.rec.log("speedrun/cells", rr.LineStrips2D(
             [[[d, 0.0], [d, top]] for d, _ in cells], colors=[[120, 120, 120]], radii=0.001,
             labels=[f"({x}, {y})" for _, (x, y) in cells], show_labels=False))
