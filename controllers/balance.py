@@ -21,8 +21,10 @@ import math
 
 from .hal import PWM_MAX
 
-BALANCE_MIN_SAMPLE_S = 2.0
-"""Cruise seconds summed before the trim applies (a few straights of the search)."""
+BALANCE_MIN_SAMPLE_S = 1.0
+"""Cruise seconds summed before the trim applies (a few straights of the search). Less
+leaves matched motors trimmed by a percent or more at first; more leaves a half-size
+mouse with motors 14% apart touching in the first turns of its search."""
 BALANCE_SETTLE_CELLS = 0.5
 """A straight is sampled only this far (in cells) past its start: out of a turn the
 wheels are still changing speed, and counts that lag their duty would bias the gains."""
