@@ -9,6 +9,7 @@ import pytest
 from controllers.config import FirmwareConfig, HalfSizeFirmware
 from controllers.firmware import MouseFirmware
 from mousesim import mazegen
+from mousesim.report import format_summary
 from mousesim.runner import (
     Mission,
     MissionConfig,
@@ -53,7 +54,7 @@ def test_small_mission_succeeds_with_a_shortest_speedrun(small_report):
 def test_report_fields(small_report):
     for field in ("maze", "size", "strategy", "seed", "success", "failure", "touches", "explore",
                   "speedrun", "wall_map_errors", "sim_time_s", "wall_time_s",
-                  "real_time_factor", "physics_steps"):
+                  "real_time_factor", "physics_steps", "motors"):
         assert field in small_report
     assert set(small_report["explore"]) == {"sim_time_s", "steps", "cells_visited", "distance_m"}
     assert small_report["proof_given_up"] is False
@@ -186,3 +187,23 @@ def test_spawn_without_a_display_still_writes_the_recording_asked_for(tmp_path, 
     assert "no live viewer: --spawn needs a display" in result.stderr
     assert result.stderr.count("\n") == 1, result.stderr  # one line, no traceback
     assert rrd.stat().st_size > 0
+
+
+def test_the_report_gives_the_motors_and_the_gains_the_firmware_measured(tmp_path):
+    """Motors 6% apart: the firmware's gains put the left motor faster, by more than the
+    factors alone (the dead band's share of each duty shrinks with the factor) and
+    by less than the whole duty above the dead band would; matched motors near one."""
+    path = tmp_path / "mismatch.toml"
+    path.write_text("[sim]\nmotor_factors = [1.06, 0.94]\n[run]\ntime_limit_s = 30\n")
+    report = Mission(SMALL, load_config(path), seed=1).run()
+    motors = report["motors"]
+    assert motors["drive_factors"] == [1.06, 0.94]
+    left, right = motors["measured_gains"]
+    assert left + right == pytest.approx(2.0, abs=1e-3)
+    base, dead_band = FirmwareConfig().base_pwm, FirmwareConfig().min_pwm
+    widest = (1.06 * base - dead_band) / (0.94 * base - dead_band)
+    assert 1.06 / 0.94 < left / right < widest * 1.02
+    assert "drive factors 1.060 / 0.940" in format_summary(report)
+    off = tmp_path / "off.toml"
+    off.write_text(path.read_text() + "[firmware]\nlearn_motor_balance = false\n")
+    assert Mission(SMALL, load_config(off), seed=1).run()["motors"]["measured_gains"] == [1, 1]
