@@ -74,6 +74,9 @@ BACK_OFF_PWM_ABOVE_MIN = 15
 """Backing off a wall: this far above min_pwm, slowly."""
 BACK_OFF_MIN_CELLS = 0.05
 """The least it backs off (in cells), blocked before the cell's centre."""
+BACK_OFF_MAX_S = 3.0
+"""A back-off that has not covered its distance in this long (its wheels held by a wall)
+ends anyway, and the mouse decides again from where it is."""
 WALL_AHEAD_MARGIN_CELLS = 0.5
 """A front ranging within this (in cells) of the distance to the end of the cell is of
 a wall there, not of the next cell's far wall a cell further on."""

@@ -31,6 +31,7 @@ from .config import (
     ARC_MAX_LENGTHS,
     ARC_SETTLED_DEG,
     ARC_SETTLED_RAD_S,
+    BACK_OFF_MAX_S,
     CELEBRATION_MIN_EXTRA_TURN,
     CRUISE_AVERAGING,
     CRUISE_RAMP_FACTOR,
@@ -331,15 +332,16 @@ class Celebration(Spin):
 @dataclass
 class BackOff:
     """Straight back ``distance_m`` at ``pwm``, the wheels held to equal counts, and
-    stop."""
+    stop; within BACK_OFF_MAX_S whether it got there or not."""
 
     distance_m: float
     pwm: int
     ref: tuple[int, int] = (0, 0)
+    t0: float = 0.0
     handover_pwm: int | None = field(default=None, init=False)
 
     def start(self, m: Motion, handover_pwm: int | None) -> None:
-        self.ref = m.odometry.encoders
+        self.ref, self.t0 = m.odometry.encoders, m.odometry.t
         m.speed_window.clear()
         m.odometry.lateral.offset_m = None  # it may have slewed against the wall
 
@@ -347,10 +349,12 @@ class BackOff:
         odo, cfg = m.odometry, m.config
         d_left = self.ref[0] - odo.encoders[0]
         d_right = self.ref[1] - odo.encoders[1]
-        if (d_left + d_right) / 2 * odo.m_per_count >= self.distance_m:
+        if ((d_left + d_right) / 2 * odo.m_per_count >= self.distance_m
+                or odo.t - self.t0 > BACK_OFF_MAX_S):
             return None if m.settled() else (0, 0)
+        # the wheel that has gone further back is slowed, the other sped up
         balance = cfg.turn_balance_kp * (d_right - d_left)
-        return _pwm(-(self.pwm - balance)), _pwm(-(self.pwm + balance))
+        return _pwm(-(self.pwm + balance)), _pwm(-(self.pwm - balance))
 
 
 class Motion:

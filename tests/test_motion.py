@@ -7,9 +7,9 @@ import pytest
 from helpers import open_maze
 from kinematic import CELL, KinematicMouse, geometry
 
-from controllers.config import FirmwareConfig
+from controllers.config import BACK_OFF_MAX_S, FirmwareConfig
 from controllers.hal import Command
-from controllers.motion import Celebration, Motion, SmoothTurn, Spin, Straight
+from controllers.motion import BackOff, Celebration, Motion, SmoothTurn, Spin, Straight
 from controllers.odometry import Odometry
 from controllers.sensing import WallSensing
 from controllers.steering import Steering
@@ -161,3 +161,25 @@ def test_a_straight_a_long_turn_ran_past_drives_a_period_before_it_hands_over():
     assert motion.current is straight
     motion.update(layers.readings, 0.002)
     assert isinstance(motion.current, SmoothTurn)
+
+
+@pytest.mark.parametrize("factors", [(1.0, 0.8), (0.8, 1.0)])
+def test_a_back_off_goes_straight_back_on_unequal_motors(factors):
+    """The wheel that has gone further back is the one slowed: the mouse backs off
+    straight, not into a spin that never covers the distance."""
+    layers = Layers(open_maze(3, 3), learn_motor_balance=False)
+    layers.mouse.motor_factors = factors
+    layers.mouse.y = 0.6 * CELL
+    layers.motion.run(BackOff(0.05, 37))
+    layers.run_until_idle(seconds=2.5)
+    mouse = layers.mouse
+    assert mouse.y == pytest.approx(0.6 * CELL - 0.05, abs=0.004)
+    assert abs(math.degrees(mouse.yaw) - 90) < 3
+
+
+def test_a_back_off_held_by_a_wall_ends_in_its_time():
+    layers = Layers(open_maze(3, 3))
+    layers.mouse.motor_factors = (0.0, 0.0)  # the wheels do not turn
+    layers.motion.run(BackOff(0.05, 37))
+    layers.run_until_idle(seconds=BACK_OFF_MAX_S + 1)
+    assert BACK_OFF_MAX_S < layers.mouse.t < BACK_OFF_MAX_S + 0.5
