@@ -23,7 +23,7 @@ from . import cluster
 from . import maze as mazes
 from .errors import InputError
 from .runner import Mission, MissionConfig
-from .signals import STOP_SIGNALS
+from .signals import SIGNAL_EXIT_BASE, STOP_SIGNALS
 
 TIMING_FIELDS = ("wall_time_s", "real_time_factor")
 
@@ -70,11 +70,25 @@ def run_one(job: Job) -> dict:
     return report
 
 
+SIGNAL_POLL_S = 0.2
+"""How often the parent looks up from waiting for a mission, so a stop signal is
+handled within this."""
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    """A worker's SIGTERM (the parent ending the pool, or a signal to the whole process
+    group): exit by an exception, so that the locks of the pool's queues are released
+    on the way out. Killed where it stands, a worker waiting for its next mission dies
+    holding the task queue's lock, and the parent's ``terminate()`` waits for that lock
+    for ever."""
+    raise SystemExit(SIGNAL_EXIT_BASE + signum)
+
+
 def _worker_init() -> None:
-    """Workers leave Ctrl-C and a closed terminal to the parent, which ends the pool (by
-    SIGTERM, which therefore keeps its default action here)."""
+    """Workers leave Ctrl-C and a closed terminal to the parent, which ends the pool by
+    SIGTERM: that one ends a worker, cleanly."""
     for signum in STOP_SIGNALS:
-        signal.signal(signum, signal.SIG_DFL if signum == signal.SIGTERM else signal.SIG_IGN)
+        signal.signal(signum, _exit_on_sigterm if signum == signal.SIGTERM else signal.SIG_IGN)
 
 
 def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: int = 0,
@@ -97,7 +111,9 @@ def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: i
         return reports
     pool = multiprocessing.Pool(jobs, initializer=_worker_init)
     try:
-        for report in pool.imap(run_one, work):
+        results = pool.imap(run_one, work)
+        for _ in work:
+            report = _next_result(results)
             reports.append(report)
             if progress:
                 progress(report)
@@ -108,6 +124,18 @@ def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: i
     finally:
         pool.join()
     return reports
+
+
+def _next_result(results) -> dict:
+    """The next report from the pool, waited for in short steps. A signal to the whole
+    process group may be taken by one of the pool's threads rather than the main one:
+    its handler runs when the main thread next runs Python, which, blocked for a result
+    from workers that the same signal killed, would be never."""
+    while True:
+        try:
+            return results.next(timeout=SIGNAL_POLL_S)
+        except multiprocessing.TimeoutError:
+            continue
 
 
 def _with_content(job: Job) -> Job:
