@@ -9,10 +9,12 @@ millimetres that add up turn after turn. A careful builder measures each motor's
 speed per volt and trims the duty; this does the same, in flight.
 
 It measures the plant, not the controllers: the counts each wheel turned against
-the duty it was given, summed over every cruise period of the search so far, so
-it does not chase its own correction, and on matched motors it settles on a trim
-of one within the counting's quantisation. It applies once
-BALANCE_MIN_SAMPLE_S of cruising is summed, never beyond BALANCE_LIMIT.
+the duty it was given, summed over the settled cruise periods of the search so far
+(BALANCE_SETTLE_CELLS into each straight), so it does not chase its own correction;
+on matched motors it settles within a few tenths of a percent of one. It applies
+once BALANCE_MIN_SAMPLE_S of cruising is summed, never beyond BALANCE_LIMIT. One
+cruise duty cannot tell a gain from a dead band: a difference in gearbox drag is
+trimmed as if it were a gain.
 """
 
 from __future__ import annotations

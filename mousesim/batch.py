@@ -77,10 +77,8 @@ handled within this."""
 
 def _exit_on_sigterm(signum, frame) -> None:
     """A worker's SIGTERM (the parent ending the pool, or a signal to the whole process
-    group): exit by an exception, so that the locks of the pool's queues are released
-    on the way out. Killed where it stands, a worker waiting for its next mission dies
-    holding the task queue's lock, and the parent's ``terminate()`` waits for that lock
-    for ever."""
+    group): exit by an exception, so that a lock of the pool's queues held at that
+    moment is released on the way out rather than left held by a dead process."""
     raise SystemExit(SIGNAL_EXIT_BASE + signum)
 
 
