@@ -214,6 +214,7 @@ class MouseFirmware:
         if self.phase != RACE:
             if straight is not self._sampled_straight:  # votes are along one straight
                 self._sampled_straight = straight
+                self._check_passed_walls(ended=True)  # the last one's, cut by a turn
                 self.sensing.restart_votes()
                 self._passing = None
             self.sensing.sample(readings, travelled, straight.next_sense_m, odo.t,
@@ -361,11 +362,15 @@ class MouseFirmware:
         self.motion.clear()
         self.motion.run(BackOff(back_m, self.config.min_pwm + BACK_OFF_PWM_ABOVE_MIN))
 
-    def _check_passed_walls(self) -> None:
-        """A cell passed from end to end: its side walls as the whole pass saw them
-        correct what was believed (a misread on the way in, or on an earlier visit)."""
+    def _check_passed_walls(self, ended: bool = False) -> None:
+        """A cell passed from end to end, or (``ended``) the straight ended in it, at its
+        centre or in a turn: its side walls as the pass saw them correct what was
+        believed (a misread on the way in, or on an earlier visit). A pass cut short
+        still has every period its side sensors spent in the cell clear of the posts,
+        which outnumber the few at the sense point (a post's edge, or the wall of the
+        cell before, lingering in a ranging's window)."""
         passed = self.sensing.passed
-        if passed is None or not passed.done or self._passing is None:
+        if passed is None or not (passed.done or ended) or self._passing is None:
             return
         cell, heading = self._passing
         self.sensing.passed, self._passing = None, None
@@ -431,6 +436,7 @@ class MouseFirmware:
 
     def _decide_at_centre(self) -> None:
         """Stopped at a cell centre: arrive, turn, or drive on."""
+        self._check_passed_walls(ended=True)
         direction = self.planner.next_direction()
         if direction is None and self._doubtful:
             # no path with every wall believed: forget those believed on too little

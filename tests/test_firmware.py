@@ -373,6 +373,45 @@ def test_a_wall_misread_on_the_way_in_is_corrected_when_the_cell_is_passed():
     assert firmware.walls_corrected == 1
 
 
+def test_a_side_wall_misread_where_the_mouse_stops_or_turns_is_corrected_there():
+    """Every side opening is misread as a wall on the way in (the post's edge, or the
+    wall of the cell before, in the first rangings): the cells passed from end to end
+    are corrected by the pass, and those the mouse stops or turns in by the part of the
+    pass it made, before it decides, so the search ends with the true map."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    original = firmware._log_walls
+    misread: set[tuple[tuple[int, int], int]] = set()
+
+    def misreading(readings, at_centre, sense_m=None):
+        original(readings, at_centre, sense_m)
+        cell, heading = firmware.odometry.cell, firmware.odometry.heading
+        for side in (1, 3):
+            d = (heading + side) % 4
+            if not at_centre and not maze.has_wall(cell, d):
+                firmware.walls.set_wall(cell, d, True)
+                misread.add((cell, d))
+
+    firmware._log_walls = misreading
+    passes_cut_short = []
+    check = firmware._check_passed_walls
+
+    def counting(ended=False):
+        passed = firmware.sensing.passed
+        if ended and passed is not None and not passed.done:
+            passes_cut_short.append(firmware._passing)
+        check(ended)
+
+    firmware._check_passed_walls = counting
+    _, _, cells = fly(maze, firmware)
+    t = firmware.telemetry()
+    assert t.phase == DONE, t.message
+    assert len(misread) >= 5 and len(passes_cut_short) >= 5
+    assert believed_walls_are_true(t, maze)
+    assert firmware.walls_corrected >= len(misread)
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
 def test_a_front_wall_misread_as_open_is_seen_in_time_and_the_mouse_stops():
     """Each interior front wall is misread as open at the sense point, the first time:
     the front rangings that follow put a wall at the end of the cell, so the mouse
@@ -490,11 +529,12 @@ def test_blocked_by_a_wall_it_cannot_see_the_mouse_backs_off_and_goes_on():
 
 def test_walls_believed_on_no_evidence_are_doubted_when_there_is_no_path():
     """The first cell entered has every wall read as there, each from the sense point's
-    own reading alone (no votes): a dead end behind a start open only ahead, so no path.
-    The firmware forgets those walls, looks again, and completes the mission."""
+    own reading alone (no votes), and the side sensors' pass of it says nothing more: a
+    dead end behind a start open only ahead, so no path. The firmware forgets those
+    walls, looks again, and completes the mission."""
     maze = mazegen.generate(7, 6, 6)
     firmware = firmware_for(maze)
-    original = firmware.sensing.cell_walls
+    original, check = firmware.sensing.cell_walls, firmware._check_passed_walls
     first = step(maze.start, 0)
 
     def misreading(readings, at_centre, sense_m=None):
@@ -503,7 +543,12 @@ def test_walls_believed_on_no_evidence_are_doubted_when_there_is_no_path():
             return [(turn, True, 1) for turn, _, _ in walls]
         return walls
 
+    def no_second_look(ended=False):
+        if firmware.walls_doubted:
+            check(ended)
+
     firmware.sensing.cell_walls = misreading
+    firmware._check_passed_walls = no_second_look
     _, _, cells = fly(maze, firmware)
     t = firmware.telemetry()
     assert firmware.walls_doubted >= 1
