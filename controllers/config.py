@@ -70,6 +70,14 @@ STALL_S = 0.3
 """Driving and the encoders have not moved STALL_COUNTS in this long: the mouse is
 pushing against a wall (a wall ahead read as open)."""
 STALL_COUNTS = 2
+WHEEL_HELD_SHARE = 0.25
+"""A wheel that turned less than this share of what its duty turns a free wheel (the
+motor calibration, ``pwm_per_wheel_rad_s``) in STALL_S is held: a chassis corner on a
+post, a nose on a wall. The other wheel may go on, slipping, and the encoders' sum with
+it; a battery at its end still turns a free wheel at over 80% of the calibration."""
+WHEEL_HELD_MIN_COUNTS = 20
+"""A wheel is judged held only when its duty should have turned it this many counts in
+STALL_S: near the dead band the calibration says little."""
 BACK_OFF_PWM_ABOVE_MIN = 15
 """Backing off a wall: this far above min_pwm, slowly."""
 BACK_OFF_MIN_CELLS = 0.05

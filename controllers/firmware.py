@@ -41,6 +41,8 @@ from .config import (
     STALL_S,
     WALL_AHEAD_MARGIN_CELLS,
     WALL_AHEAD_RANGINGS,
+    WHEEL_HELD_MIN_COUNTS,
+    WHEEL_HELD_SHARE,
     FirmwareConfig,
     Geometry,
 )
@@ -77,6 +79,7 @@ __all__ = ["CELEBRATE", "DONE", "DRIVE", "EXPLORE", "FAILED", "IDLE", "PHASES", 
 
 STALL_WATCHED = (Straight, SmoothTurn, Spin)
 """The moves the stall watch looks after (a celebration spins in the open goal)."""
+STALL_WATCHED_PHASES = (*SEARCH_PHASES, RACE)
 
 
 class MouseFirmware:
@@ -115,6 +118,9 @@ class MouseFirmware:
         rather than turning smoothly into what may be a wall."""
         self._stall_since: float | None = None
         self._stall_counts = (0, 0)
+        self._stall_expected = [0.0, 0.0]
+        """Counts each wheel's duties would have turned it, free, since _stall_since."""
+        self._counts_per_pwm_s = g.counts_per_wheel_rev / (2 * math.pi * config.pwm_per_wheel_rad_s)
         self.steering = Steering(config, self.odometry, self.sensing)
         self.motion = Motion(config, self.odometry, self.sensing, self.steering)
         self.planner = Planner(config, self.walls, self.odometry, self.motion.stats,
@@ -168,8 +174,8 @@ class MouseFirmware:
             self._track_cells(readings)
         # 3. PIDs and 4. motors, by the move under way; the FSM goes on when it ends
         left, right = self.motion.update(readings, dt)
-        if self.phase in SEARCH_PHASES:
-            self._watch_for_stall(left, right)
+        if self.phase in STALL_WATCHED_PHASES:
+            self._watch_for_stall(left, right, dt)
         if self.motion.idle:
             self._after_moves()
         # 5. OLED
@@ -325,12 +331,14 @@ class MouseFirmware:
         return (straight.next_sense_m - self.sensing.sense_offset_m
                 - self.config.geometry.cell_m / 2)
 
-    def _watch_for_stall(self, left: int, right: int) -> None:
-        """Driving and the encoders stand still: the mouse is pushing against a wall or a
-        post. On a straight it read the wall ahead as open: believe a wall at the end
-        of the cell if it is past the centre. In a turn (its nose or a corner wedged
-        against a wall it cut too close, or turned into): the turn is given up. Either
-        way it backs off, towards the centre, and decides again."""
+    def _watch_for_stall(self, left: int, right: int, dt: float) -> None:
+        """Driving and the encoders stand still, or one wheel turns far less than its
+        duty drives it: the mouse is pushing against a wall or a post. On a straight
+        it read the wall ahead as open: believe a wall at the end of the cell if it is
+        past the centre. In a turn (its nose or a corner wedged against a wall it cut
+        too close, or turned into): the turn is given up. Either way it backs off,
+        towards the centre, and decides again. In the speedrun it has crashed: the
+        motors stop, and the run ends, reported, rather than pushing on."""
         move, odo = self.motion.current, self.odometry
         # a straight drives with both motors forward, a turn with either one
         drive = min(left, right) if move.__class__ is Straight else max(abs(left), abs(right))
@@ -338,15 +346,26 @@ class MouseFirmware:
             self._stall_since = None
             return
         counts = odo.encoders
-        moved = (abs(counts[0] - self._stall_counts[0])
-                 + abs(counts[1] - self._stall_counts[1]))
-        if self._stall_since is None or moved / 2 >= STALL_COUNTS:
-            self._stall_since, self._stall_counts = odo.t, counts
+        if self._stall_since is None:
+            self._start_stall_window(counts)
+            return
+        moved = (abs(counts[0] - self._stall_counts[0]), abs(counts[1] - self._stall_counts[1]))
+        expected = self._stall_expected
+        for side, duty in enumerate((left, right)):
+            expected[side] += max(0, abs(duty) - self.config.min_pwm) * dt * self._counts_per_pwm_s
+        if (moved[0] + moved[1]) / 2 >= STALL_COUNTS and not any(
+                e >= WHEEL_HELD_MIN_COUNTS and m < WHEEL_HELD_SHARE * e
+                for m, e in zip(moved, expected)):
+            if odo.t - self._stall_since >= STALL_S:
+                self._start_stall_window(counts)  # both wheels turned as driven: a new look
             return
         if odo.t - self._stall_since < STALL_S:
             return
         self._stall_since = None
         self.stalls += 1
+        if self.phase == RACE:
+            self._fail("CRASHED")
+            return
         cell_m = self.config.geometry.cell_m
         back_m = BACK_OFF_MIN_CELLS * cell_m
         if move.__class__ is Straight:
@@ -361,6 +380,10 @@ class MouseFirmware:
             self.motion.ahead_m = 0.0
         self.motion.clear()
         self.motion.run(BackOff(back_m, self.config.min_pwm + BACK_OFF_PWM_ABOVE_MIN))
+
+    def _start_stall_window(self, counts: tuple[int, int]) -> None:
+        self._stall_since, self._stall_counts = self.odometry.t, counts
+        self._stall_expected = [0.0, 0.0]
 
     def _check_passed_walls(self, ended: bool = False) -> None:
         """A cell passed from end to end, or (``ended``) the straight ended in it, at its

@@ -8,7 +8,7 @@ import random
 from pathlib import Path
 
 import pytest
-from kinematic import CELL, KinematicMouse, geometry
+from kinematic import CELL, COUNTS_PER_REV, KinematicMouse, geometry
 
 from controllers.config import STALL_S, FirmwareConfig
 from controllers.firmware import (
@@ -25,6 +25,7 @@ from controllers.firmware import (
     MouseFirmware,
 )
 from controllers.hal import Command, Readings
+from controllers.motion import Straight
 from controllers.wallmap import step
 from mousesim import mazegen
 from mousesim.maze import Maze
@@ -525,6 +526,56 @@ def test_blocked_by_a_wall_it_cannot_see_the_mouse_backs_off_and_goes_on():
     assert t.phase == DONE, t.message
     assert mouse.blocked_s < firmware.stalls * 2 * STALL_S  # it does not push on
     assert len(cells) - 1 == maze.shortest_path_length()
+
+
+class SnaggedMouse(KinematicMouse):
+    """The kinematic mouse that, once ``snagged`` is set, is caught by its right side
+    (a chassis corner on a post): the body and the right wheel held, the left wheel
+    slipping on as its duty drives it, so that the encoders' sum goes on counting."""
+
+    snagged = False
+
+    def step(self, command):
+        if not self.snagged:
+            return super().step(command)
+        pose, right = (self.x, self.y, self.yaw), self.angle[1]
+        super().step(command)
+        (self.x, self.y, self.yaw), self.angle[1], self.w[1] = pose, right, 0.0
+        return self.readings()
+
+
+def test_a_speedrun_caught_on_a_post_ends_at_once_as_a_crash():
+    """Caught in the speedrun with one wheel held and the other slipping (the encoders
+    still count, so their sum does not stand still): the run ends within two stall
+    windows, reported as a crash, the motors off, instead of pushing on for ever."""
+    from mousesim.maze import EAST, NORTH, SOUTH, WEST
+
+    # a corridor north from the start to the goal: the speedrun is one long straight
+    maze = Maze.from_cell_walls(1, 6, lambda c, d: d in (EAST, WEST) or (c, d) in (
+        ((0, 0), SOUTH), ((0, 5), NORTH)), start=(0, 0), goals=((0, 5),))
+    firmware = firmware_for(maze)
+    mouse = SnaggedMouse(maze)
+    readings, waited, snagged_at = mouse.readings(), None, None
+    while mouse.t < 400 and firmware.phase != FAILED:
+        command = firmware.loop(readings)
+        phase = firmware.phase
+        if phase == WAIT:
+            waited = waited if waited is not None else mouse.t
+            if mouse.t - waited > 0.5:
+                mouse.button_until = mouse.t + 0.05
+        move = firmware.motion.current
+        if (phase == RACE and snagged_at is None and isinstance(move, Straight)
+                and move.end_m - firmware.odometry.travelled(move.ref) > 1.5 * CELL
+                and firmware.odometry.travelled(move.ref) > CELL):  # at speed, on a straight
+            mouse.snagged, snagged_at = True, mouse.t
+            left_at_snag = mouse.angle[0]
+        assert phase != DONE, "the speedrun went on"
+        readings = mouse.step(command)
+    assert snagged_at is not None and firmware.phase == FAILED
+    assert firmware.message == "CRASHED" and firmware.stalls == 1
+    assert mouse.t - snagged_at < 2 * STALL_S + 0.01
+    assert (mouse.angle[0] - left_at_snag) * COUNTS_PER_REV / (2 * math.pi) > 20  # slipping
+    assert firmware.loop(readings)[:2] == (0, 0)  # the motors stop
 
 
 def test_walls_believed_on_no_evidence_are_doubted_when_there_is_no_path():
