@@ -115,6 +115,11 @@ before the cells along a straight are moved."""
 FRONT_WALL_SHARE = 0.34
 """A front wall is believed when at least this share of the control periods since the
 last sense point placed one at the far side of the cell entered."""
+FRONT_WALL_RANGINGS = 2
+"""A front wall believed at the sense point from fewer distinct rangings than this (one
+ranging, held for every period of its ranging window: a spurious short return does
+that) counts as one period of evidence, so that it is doubted first when there is no
+path."""
 
 # -- odometry ----------------------------------------------------------------------
 LATERAL_LIMIT_CELLS = 0.2

@@ -32,6 +32,7 @@ import math
 from .config import (
     BOTH_WALLS_TOLERANCE_CELLS,
     FRONT_WALL_PLAUSIBLE_CELLS,
+    FRONT_WALL_RANGINGS,
     FRONT_WALL_SHARE,
     FRONT_WINDOW_CELLS,
     FRONT_WINDOW_MARGIN_MM,
@@ -133,10 +134,13 @@ class WallSensing:
         """Of the side walls of the cell ahead, since the side sensors entered it."""
         self._zone_t: float | None = None
         """When the side sensors entered the cell ahead (clear of its posts)."""
-        self.front_seen: list[tuple[float, bool]] = []
+        self.front_seen: list[tuple[float, bool, int]] = []
         """Where along the straight each period's front reading put the wall ahead (m),
-        since the last sense point, and whether the reading was beyond
-        :meth:`front_clear_mm` (the wall is at least that far)."""
+        since the last sense point, whether the reading was beyond
+        :meth:`front_clear_mm` (the wall is at least that far), and which ranging it
+        was (:attr:`front_rangings` then)."""
+        self.front_rangings = 0
+        """Front rangings taken so far (fresh readings)."""
         self.half_passage_mm = half_passage_mm
         self.passed: PassedCell | None = None
         """The side votes of the cell entered last, as it is passed."""
@@ -153,6 +157,7 @@ class WallSensing:
         tof = readings.tof_mm
         front = tof.get("front")
         self.front_fresh = front != self._last_front
+        self.front_rangings += self.front_fresh
         self._last_front = front
         t = readings.t_ms / MS_PER_S
         for sensor, name, limit in ((FRONT, "front", self.front_centre_wall_mm),
@@ -208,7 +213,8 @@ class WallSensing:
         front = tof.get("front")
         if front is not None:  # where the wall is along the straight (out of range: far)
             self.front_seen.append((travelled + front / MM_PER_M,
-                                    front > self.front_clear_mm(heading_error, lateral_m)))
+                                    front > self.front_clear_mm(heading_error, lateral_m),
+                                    self.front_rangings))
 
     def front_clear_mm(self, heading_error: float, lateral_m: float | None) -> float:
         """How far the front cone is clear of the side walls: the nearer of the
@@ -250,19 +256,24 @@ class WallSensing:
         tof = readings.tof_mm
         walls = []
         if "front" in tof:
-            votes = Votes()
+            votes, wall_rangings = Votes(), set()
             if at_centre:
                 now = self._confirmed_or(FRONT, tof["front"] < self.front_centre_wall_mm)
             else:
                 limit_m = sense_m + self.front_wall_mm / MM_PER_M
                 split_m = limit_m - (0.5 - FRONT_WALL_PLAUSIBLE_CELLS) * self.cell_m
-                for where, at_least in self.front_seen:
+                for where, at_least, ranging in self.front_seen:
                     if split_m <= where < limit_m:
                         continue  # a cone split between the far posts and the wall beyond
                     if not (at_least and where < limit_m):  # else it may be a side wall
                         votes.add(where < limit_m)
+                        if where < limit_m:
+                            wall_rangings.add(ranging)
                 now = tof["front"] < self.front_wall_mm
-            walls.append(self._decided(votes, FRONT_WALL_SHARE, FRONT, now))
+            turn, present, periods = self._decided(votes, FRONT_WALL_SHARE, FRONT, now)
+            if present and wall_rangings and len(wall_rangings) < FRONT_WALL_RANGINGS:
+                periods = min(periods, 1)  # one ranging's word: doubtful
+            walls.append((turn, present, periods))
         for side, name in ((LEFT, "left"), (RIGHT, "right")):
             if name not in tof:
                 continue

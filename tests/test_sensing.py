@@ -240,3 +240,29 @@ def test_a_front_cone_split_between_the_far_posts_and_the_wall_beyond_is_no_vote
     s = WallSensing(FirmwareConfig())
     drive_in(s, lambda t: 255, lambda t, x: round((far_m + 0.030 - x) * 1000))
     assert walls(s, reading(front=119, left=255, right=255), False, SENSE_M)[FRONT] is True
+
+
+def test_a_front_wall_seen_by_one_ranging_alone_is_doubtful():
+    """Out of a turn, a straight begins just short of the sense point. A spurious short
+    return held for its whole ranging window outvotes, period by period, the open
+    ranging after it; seen by one ranging alone, the wall counts as one period of
+    evidence (the firmware doubts it first when there is no path). Two rangings that
+    place the wall are evidence of their periods."""
+    ranging_s, start_m = 0.033, SENSE_M - 0.020
+    for short_rangings, doubtful in ((1, True), (2, False)):
+        s = WallSensing(FirmwareConfig())
+        t, travelled = 0.0, start_m
+        while travelled < SENSE_M:
+            far_mm = round((SENSE_M + 0.089 + 0.180 - travelled) * 1000)  # the next cell's
+            index = int(t / ranging_s)
+            front = 40 + index if index < short_rangings else far_mm
+            readings = Readings(t_ms=round(t * 1000), encoders=(0, 0),
+                                tof_mm={"front": front, "left": 255, "right": 255})
+            s.update(readings)
+            s.sample(readings, travelled - start_m, SENSE_M - start_m, t)
+            t += PERIOD_S
+            travelled += SPEED_MPS * PERIOD_S
+        (turn, present, periods), = [w for w in s.cell_walls(
+            readings, False, SENSE_M - start_m) if w[0] == FRONT]
+        assert present is True
+        assert (periods == 1) is doubtful, periods
