@@ -106,9 +106,12 @@ class MouseFirmware:
         """Of the stalls, those in a turn (smooth or in place)."""
         """Times it was blocked driving, and backed off."""
         self._doubtful: dict[tuple[int, int, int], tuple[tuple[int, int], int]] = {}
-        """Walls believed on too little evidence (no votes at the sense point), by wall:
-        the first to be doubted when the floodfill finds no path."""
+        """Walls believed on too little evidence (no votes at the sense point, one front
+        ranging, a wall ahead from two rangings or a stall), by wall: the first to be
+        doubted when the floodfill finds no path."""
         self.walls_doubted = 0
+        self._doubted: set[tuple[int, int, int]] = set()
+        """Walls forgotten once for want of a path: seen again, they are believed."""
         """Walls forgotten because without them there was no path."""
         self.along_resyncs = 0
         """Times a front ranging moved the cells along a straight."""
@@ -268,8 +271,7 @@ class MouseFirmware:
         if self._walls_ahead < WALL_AHEAD_RANGINGS:
             return
         self._walls_ahead = 0
-        self.walls.set_wall(odo.cell, odo.heading, True)
-        self.walls_corrected += 1
+        self._believe_inferred_wall(odo.cell, odo.heading)
         centre_m = self._centre_m(straight)
         if straight.stop_m is None or straight.stop_m > centre_m:
             self.motion.stop_at(max(centre_m, travelled))
@@ -372,14 +374,23 @@ class MouseFirmware:
             travelled = odo.travelled(move.ref)
             centre_m = self._centre_m(move)
             if travelled > centre_m and self.walls.wall(odo.cell, odo.heading) is not True:
-                self.walls.set_wall(odo.cell, odo.heading, True)
-                self.walls_corrected += 1
+                self._believe_inferred_wall(odo.cell, odo.heading)
             back_m = max(travelled - centre_m, back_m)
         else:  # a turn's cell offsets no longer hold: it decides again from the centre
             self.turn_stalls += 1
             self.motion.ahead_m = 0.0
         self.motion.clear()
         self.motion.run(BackOff(back_m, self.config.min_pwm + BACK_OFF_PWM_ABOVE_MIN))
+
+    def _believe_inferred_wall(self, cell: tuple[int, int], direction: int) -> None:
+        """A wall ahead the map had open, believed from two rangings or from a stall (the
+        mouse may have been held by a post): doubted first when there is no path, unless
+        it was doubted once already and is seen again."""
+        self.walls.set_wall(cell, direction, True)
+        self.walls_corrected += 1
+        key = wall_key(cell, direction)
+        if key not in self._doubted:
+            self._doubtful[key] = (cell, direction)
 
     def _start_stall_window(self, counts: tuple[int, int]) -> None:
         self._stall_since, self._stall_counts = self.odometry.t, counts
@@ -400,8 +411,10 @@ class MouseFirmware:
         for side, votes in passed.votes.items():
             seen = votes.decide(SIDE_WALL_SHARE)
             direction = (heading + side) % 4
-            if (votes.periods >= CHECK_MIN_PERIODS and seen is not None
-                    and self.walls.wall(cell, direction) is not seen):
+            if votes.periods < CHECK_MIN_PERIODS or seen is None:
+                continue
+            self._doubtful.pop(wall_key(cell, direction), None)  # a long look: no doubt
+            if self.walls.wall(cell, direction) is not seen:
                 self.walls.set_wall(cell, direction, seen)
                 self.walls_corrected += 1
 
@@ -464,10 +477,11 @@ class MouseFirmware:
         if direction is None and self._doubtful:
             # no path with every wall believed: forget those believed on too little
             # evidence (they are unknown again, to be looked at), and plan again
-            for cell, d in self._doubtful.values():
+            for key, (cell, d) in self._doubtful.items():
                 if self.walls.wall(cell, d) is True:
                     self.walls.set_wall(cell, d, None)
                     self.walls_doubted += 1
+                    self._doubted.add(key)
             self._doubtful.clear()
             direction = self.planner.next_direction()
         if direction is None:

@@ -659,3 +659,56 @@ def test_the_front_ranging_of_a_known_wall_ahead_takes_an_along_error_out():
         readings = mouse.step(command)
     assert firmware.along_resyncs >= 1
     assert entered_at == pytest.approx(CELL - sense_offset_m, abs=0.1 * CELL + 0.004)
+
+
+def _corridor_maze():
+    """A corridor north from the start to the goal."""
+    from mousesim.maze import EAST, NORTH, SOUTH, WEST
+
+    return Maze.from_cell_walls(1, 6, lambda c, d: d in (EAST, WEST) or (c, d) in (
+        ((0, 0), SOUTH), ((0, 5), NORTH)), start=(0, 0), goals=((0, 5),))
+
+
+class HeldOnTheWayMouse(KinematicMouse):
+    """The kinematic mouse held, nose at ``block_y``, the first ``holds`` times it drives
+    north across it (something it cannot see: a post knocked out of line), its wheels
+    stalled while it pushes on; backing off frees it."""
+
+    NOSE_M = 0.060
+
+    def __init__(self, maze, block_y, holds):
+        super().__init__(maze)
+        self.block_y, self.holds, self._held = block_y, holds, False
+
+    def step(self, command):
+        before = (self.x, self.y, self.yaw, list(self.angle))
+        readings = super().step(command)
+        if command.pwm_left < 0 and command.pwm_right < 0 and self._held:
+            self._held, self.holds = False, self.holds - 1
+        nose_y = self.y + self.NOSE_M * math.sin(self.yaw)
+        nose_before = before[1] + self.NOSE_M * math.sin(before[2])
+        if self.holds > 0 and nose_before <= self.block_y < nose_y:
+            self.x, self.y, self.yaw, self.angle = before
+            self.w, self._held = [0.0, 0.0], True
+            readings = self.readings()
+        return readings
+
+
+@pytest.mark.parametrize("holds", [1, 1000])
+def test_a_wall_inferred_from_a_stall_is_doubted_once_when_there_is_no_path(holds):
+    """Held on the only way on, past the cell's centre, the stall watch believes a wall
+    there: with no path, that wall is forgotten and the mouse tries again. Held once,
+    the mission completes; held every time, the wall believed again is not doubted a
+    second time, and the mouse stops, reporting NO PATH, rather than pushing at it
+    until the time limit."""
+    maze = _corridor_maze()
+    firmware = firmware_for(maze)
+    mouse = HeldOnTheWayMouse(maze, block_y=3 * CELL - 0.02, holds=holds)
+    _, _, cells = fly(maze, firmware, seconds=120, mouse=mouse)
+    assert firmware.stalls >= 1 and firmware.walls_doubted == 1
+    if holds == 1:
+        assert firmware.phase == DONE, firmware.message
+        assert len(cells) - 1 == maze.shortest_path_length()
+    else:
+        assert firmware.phase == FAILED and firmware.message == "NO PATH"
+        assert firmware.stalls == 2 and mouse.t < 30
