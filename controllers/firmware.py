@@ -243,7 +243,9 @@ class MouseFirmware:
         if self.phase == RACE:  # no wall logging: the path is planned
             return
         self._unsure_openings.clear()
-        if odo.cell not in self.walls.visited:
+        if odo.cell not in self.walls.visited or not self.walls.known(odo.cell):
+            # new, or with a wall doubted since: look (known walls give way only to a
+            # long look)
             self._log_walls(readings, at_centre=False, sense_m=sense_m)
         self.sensing.restart_votes(passing=True)
         self._passing = (odo.cell, odo.heading)

@@ -45,6 +45,8 @@ class Planner:
         self.cell_moves = 0
         self.proof_given_up = False
         """The proof leg ended for want of time, not because the path was proven."""
+        self._proven_revision: int | None = None
+        """The walls' revision when the proof leg found the path proven."""
         self.planned_path: tuple[Cell, ...] = ()
         self.budget = TimeBudget(config, walls, stats, turn_size_m)
         self.smooth_turns = turn_size_m > 0
@@ -74,7 +76,12 @@ class Planner:
             return self.goal_set
         if leg.target == "start":
             return {self.start}
-        return unproven_cells(self.walls, self.start, self.goals)
+        return self._unproven()
+
+    def _unproven(self) -> set[Cell]:
+        """The cells left to prove, but the believed one: standing in it, the mouse has
+        nothing to go to there (it logs a cell's walls on the way in)."""
+        return unproven_cells(self.walls, self.start, self.goals) - {self.odometry.cell}
 
     def next_direction(self) -> int | None | str:
         """The direction to go from the believed cell, ARRIVED, or None without a path.
@@ -93,7 +100,11 @@ class Planner:
                 self.proof_given_up = True
                 targets = set()
             if leg.target == "proof" and not targets:
+                self._proven_revision = self.walls.revision
                 self.leg_index += 1
+                continue
+            if leg.target == "start" and self._proof_reopened():
+                self.leg_index -= 1  # back to the proof
                 continue
             if odo.cell in targets and leg.target != "proof":
                 return ARRIVED
@@ -101,6 +112,21 @@ class Planner:
             if self.flood[odo.cell[0]][odo.cell[1]] >= UNREACHABLE:
                 return None
             return self.walls.best_direction(odo.cell, odo.heading, self.flood, leg.optimistic)
+
+    def _proof_reopened(self) -> bool:
+        """On the way home from a proof, a wall seen otherwise than believed (a pass's
+        correction, a doubt) has left the path unproven again: the proof goes on, if
+        the contest's time allows it."""
+        if self._proven_revision in (None, self.walls.revision):
+            return False
+        self._proven_revision = self.walls.revision
+        if not self._unproven():
+            return False
+        odo = self.odometry
+        if self.budget.out_of_time(odo.t, odo.cell, self.cell_moves):
+            self.proof_given_up = True
+            return False
+        return True
 
     def end_leg(self) -> Leg:
         """The leg under way has reached its target: on to the next."""

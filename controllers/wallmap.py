@@ -40,6 +40,11 @@ class WallMap:
         self._snapshot_revision = -1
         self._visited_snapshot: frozenset[Cell] = frozenset()
 
+    @property
+    def revision(self) -> int:
+        """Counts the changes to the walls so far."""
+        return self._revision
+
     def contains(self, cell: Cell) -> bool:
         return 0 <= cell[0] < self.width and 0 <= cell[1] < self.height
 

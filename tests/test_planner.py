@@ -12,7 +12,7 @@ from controllers.hal import EXPLORE, RETURN
 from controllers.motion import MotionStats, SmoothTurn, Spin, Straight
 from controllers.odometry import Odometry
 from controllers.planner import ARRIVED, Planner
-from controllers.wallmap import EAST, NORTH, WallMap, straight_runs
+from controllers.wallmap import EAST, NORTH, WEST, WallMap, straight_runs
 from mousesim import mazegen
 
 L_PATH = [(0, 0), (0, 1), (0, 2), (1, 2)]
@@ -128,3 +128,25 @@ def test_the_speedrun_turns_smoothly_and_the_budget_prices_it_long():
     assert slowest_turning > 0.2  # m/s: no stop and spin between the runs
     took = mouse.t - race_start
     assert took < estimate < 1.4 * took  # the proof's budget errs a little long
+
+
+def test_a_wall_corrected_on_the_way_home_sends_the_mouse_back_to_prove():
+    """The path was proven through the top row (the bottom row's east wall believed);
+    on the way home that wall is doubted (unknown again): a shorter route may exist, so
+    the proof goes on, to the cell that could shorten it, before going home."""
+    p, walls, odo = planner(maze_width=3, maze_height=2, goals=((2, 0),))
+    # every wall known: the bottom row closed between (1, 0) and (2, 0), the top open
+    for cell, d, present in (((0, 0), EAST, False), ((1, 0), EAST, True),
+                             ((0, 0), NORTH, False), ((1, 0), NORTH, True),
+                             ((2, 0), NORTH, False), ((0, 1), EAST, False),
+                             ((1, 1), EAST, False)):
+        walls.set_wall(cell, d, present)
+    p.end_leg()  # the goal reached: the proof leg, with nothing to prove
+    odo.cell, odo.heading = (2, 0), 2
+    assert p.next_direction() == NORTH and p.phase == RETURN  # home the long way
+    walls.set_wall((1, 0), EAST, None)
+    assert p.next_direction() == WEST and p.phase == EXPLORE and p.leg.target == "proof"
+    assert not p.proof_given_up
+    walls.set_wall((1, 0), EAST, False)  # seen open: proven, and home the short way
+    odo.cell = (1, 0)
+    assert p.next_direction() == WEST and p.phase == RETURN
