@@ -243,10 +243,10 @@ class MouseFirmware:
         if self.phase == RACE:  # no wall logging: the path is planned
             return
         self._unsure_openings.clear()
-        if odo.cell not in self.walls.visited or not self.walls.known(odo.cell):
-            # new, or with a wall doubted since: look (known walls give way only to a
-            # long look)
+        if odo.cell not in self.walls.visited:
             self._log_walls(readings, at_centre=False, sense_m=sense_m)
+        elif not self.walls.known(odo.cell):  # a wall doubted since: look again
+            self._log_walls(readings, at_centre=False, sense_m=sense_m, revisit=True)
         self.sensing.restart_votes(passing=True)
         self._passing = (odo.cell, odo.heading)
         if odo.cell in self.planner.goal_set:
@@ -435,14 +435,17 @@ class MouseFirmware:
             travelled_then + (front - self.sensing.front_at_centre_mm) / MM_PER_M)
 
     def _log_walls(self, readings: Readings, at_centre: bool,
-                   sense_m: float | None = None) -> None:
-        """logCurrentWalls: the current cell's front, left and right walls from the ToF."""
+                   sense_m: float | None = None, revisit: bool = False) -> None:
+        """logCurrentWalls: the current cell's front, left and right walls from the ToF.
+        ``revisit``: a cell logged before, with a wall doubted since: only the walls
+        unknown are logged."""
         cell, heading = self.odometry.cell, self.odometry.heading
         for turn, present, periods in self.sensing.cell_walls(readings, at_centre, sense_m):
             direction = (heading + turn) % 4
             known = self.walls.wall(cell, direction)
             # a wall already seen from the other side gives way only to a longer look
-            if known is None or known is present or periods >= CHECK_MIN_PERIODS:
+            if known is None or not revisit and (known is present
+                                                 or periods >= CHECK_MIN_PERIODS):
                 self.walls.set_wall(cell, direction, present)
                 key = wall_key(cell, direction)
                 if present and periods < DOUBTFUL_PERIODS and not at_centre:
