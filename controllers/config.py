@@ -122,6 +122,20 @@ that) counts as one period of evidence, so that it is doubted first when there i
 path."""
 
 # -- odometry ----------------------------------------------------------------------
+WALL_HEADING_GAIN = 0.5
+"""The share of the heading error a side wall's slope shows that one cell's stretch of
+wall takes out (the rest is left to the next: one stretch's fit is a degree or so
+uncertain)."""
+WALL_HEADING_LIMIT_RAD = math.radians(6.0)
+"""A slope that puts the heading further than this from the encoders' is not of this
+wall's straight edge; drift between walls is a few degrees."""
+WALL_HEADING_MAX_RESIDUAL_MM = 3.0
+"""Rangings further than this (rms) from a straight line are not of one straight edge
+(a post's edge, a gap, a cone split): twice the side part's noise."""
+WALL_HEADING_MIN_RANGINGS = 4
+"""Fresh rangings of one stretch of wall needed to fit its slope."""
+WALL_HEADING_MIN_SPAN_CELLS = 0.4
+"""How long (in cells) a stretch of wall the rangings span must be to fit its slope."""
 LATERAL_LIMIT_CELLS = 0.2
 """No real lateral offset is larger than this (in cells): a ranging beyond it is of a
 post or an opening. A single-wall ranging is trusted within half of it."""

@@ -15,9 +15,10 @@ import math
 
 from .config import CENTRED_CELLS, CLASSIC_CELL_M, MM_PER_M, FirmwareConfig
 from .hal import Readings
+from .heading import WallHeading
 from .odometry import Odometry
 from .pid import PID
-from .sensing import BOTH, NO_WALL, WallSensing
+from .sensing import BOTH, LEFT, LEFT_WALL, NO_WALL, RIGHT, RIGHT_WALL, WallSensing
 
 SLOWEST_SPEED_MPS = 1e-6
 """Speeds below this count as this, so that the wall PID's speed scaling stays finite."""
@@ -40,6 +41,10 @@ class Steering:
         self.reference_speed_mps = config.wall_pid_speed_mps * g.cell_m / CLASSIC_CELL_M
         """The speed the wall PID's gains are for, in this maze's cells."""
         self.max_steer_rad = math.radians(config.max_steer_deg)
+        self.wall_heading = WallHeading(g.cell_m)
+        self.side_ranging_s = g.side_ranging_s
+        self._last_each_side: dict[int, tuple[int, float] | None] = {LEFT: None, RIGHT: None}
+        """Each side's last reading taken to the wall-heading fit, and when."""
         self._side_mode = NO_WALL
         self._wall_steer = 0.0
         self._enc_target = 0.0
@@ -53,6 +58,8 @@ class Steering:
         self.wall_pid.reset()
         self._side_mode = NO_WALL
         self._wall_steer = 0.0
+        self.wall_heading.restart()
+        self._last_each_side = {LEFT: None, RIGHT: None}
 
     def _heading_target(self, diff: float) -> float:
         """The encoder PID's count-difference target that faces the cardinal heading,
@@ -61,16 +68,17 @@ class Steering:
         return diff + (odo.cardinal(odo.heading) - odo.theta) * 2 * odo.counts_per_rad
 
     def update(self, readings: Readings, dt: float, diff: int, speed_mps: float,
-               clear_of_posts) -> float:
+               clear_of_posts, travelled: float = 0.0) -> float:
         """The PWM difference for this period: ``diff`` is the right-minus-left count
-        difference on this straight, ``clear_of_posts()`` whether a side ranging may
-        correct the lateral offset.
+        difference on this straight (``travelled`` metres along it so far),
+        ``clear_of_posts()`` whether a side ranging may correct the odometry.
 
         The wall PID's output shrinks in proportion above the search speed: a heading
         error moves the mouse sideways in proportion to its speed, so the same gains
         would overcorrect, and oscillate, on a fast speedrun straight."""
         mode, offset_mm, sides = self.sensing.side_offset(readings)
         odo = self.odometry
+        self._watch_wall_heading(mode, sides, travelled, clear_of_posts)
         if mode != self._side_mode:
             self.wall_pid.reset()
             self._side_mode = mode
@@ -102,3 +110,22 @@ class Steering:
         if abs(error) > self.max_steer_rad and steer * error > 0:
             return 0.0
         return steer
+
+    def _watch_wall_heading(self, mode: str, sides: tuple[int, int], travelled: float,
+                            clear_of_posts) -> None:
+        """Each side's rangings of a wall of this corridor, clear of the posts, to the
+        wall-heading fit: a reading that changed, or one a ranging period old (a
+        ranging that read the same); anything else ends that side's stretch of wall,
+        and the fit's correction goes into the encoder heading."""
+        odo, clear = self.odometry, None
+        for side, reading, walled in ((LEFT, sides[0], mode in (BOTH, LEFT_WALL)),
+                                      (RIGHT, sides[1], mode in (BOTH, RIGHT_WALL))):
+            if walled and clear is None:
+                clear = clear_of_posts()
+            last = self._last_each_side[side]
+            if not (walled and clear):
+                self._last_each_side[side] = None
+                odo.theta += self.wall_heading.ranged(side, None, travelled, 0.0)
+            elif last is None or reading != last[0] or odo.t - last[1] >= self.side_ranging_s:
+                self._last_each_side[side] = (reading, odo.t)
+                self.wall_heading.ranged(side, reading, travelled, odo.heading_error())

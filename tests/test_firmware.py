@@ -548,11 +548,7 @@ def test_a_speedrun_caught_on_a_post_ends_at_once_as_a_crash():
     """Caught in the speedrun with one wheel held and the other slipping (the encoders
     still count, so their sum does not stand still): the run ends within two stall
     windows, reported as a crash, the motors off, instead of pushing on for ever."""
-    from mousesim.maze import EAST, NORTH, SOUTH, WEST
-
-    # a corridor north from the start to the goal: the speedrun is one long straight
-    maze = Maze.from_cell_walls(1, 6, lambda c, d: d in (EAST, WEST) or (c, d) in (
-        ((0, 0), SOUTH), ((0, 5), NORTH)), start=(0, 0), goals=((0, 5),))
+    maze = _corridor_maze()  # the speedrun is one long straight
     firmware = firmware_for(maze)
     mouse = SnaggedMouse(maze)
     readings, waited, snagged_at = mouse.readings(), None, None
@@ -712,3 +708,28 @@ def test_a_wall_inferred_from_a_stall_is_doubted_once_when_there_is_no_path(hold
     else:
         assert firmware.phase == FAILED and firmware.message == "NO PATH"
         assert firmware.stalls == 2 and mouse.t < 30
+
+
+@pytest.mark.parametrize("by_the_walls", [True, False])
+def test_a_heading_believed_askew_is_put_right_by_the_side_walls(by_the_walls):
+    """The encoder heading 3 degrees off the mouse's (a turn's slip), and the nudge on
+    the centre line switched off: driving along the corridor, each cell's walls show
+    the mouse's angle to them, and the believed heading comes back to the true one
+    before the goal. Without the walls' slope it stays 3 degrees off."""
+    maze = _corridor_maze()
+    firmware = firmware_for(maze, heading_trust=0.0)
+    mouse = KinematicMouse(maze)
+    readings = mouse.readings()
+    command = firmware.loop(readings)
+    firmware.odometry.theta += math.radians(3)
+    if not by_the_walls:
+        firmware.steering.wall_heading.ranged = lambda *args: 0.0
+    while not firmware.goal_reached and mouse.t < 10:
+        readings = mouse.step(command)
+        command = firmware.loop(readings)
+    believed = firmware.odometry.pose()[2]
+    off_deg = abs(math.degrees(math.remainder(believed - mouse.yaw, 2 * math.pi)))
+    if by_the_walls:
+        assert firmware.steering.wall_heading.corrections >= 3 and off_deg < 0.3
+    else:
+        assert off_deg == pytest.approx(3.0, abs=0.3)
