@@ -68,17 +68,20 @@ class Steering:
         return diff + (odo.cardinal(odo.heading) - odo.theta) * 2 * odo.counts_per_rad
 
     def update(self, readings: Readings, dt: float, diff: int, speed_mps: float,
-               clear_of_posts, travelled: float = 0.0) -> float:
+               clear_of_posts, travelled: float = 0.0, fit_heading: bool = True) -> float:
         """The PWM difference for this period: ``diff`` is the right-minus-left count
         difference on this straight (``travelled`` metres along it so far),
-        ``clear_of_posts()`` whether a side ranging may correct the odometry.
+        ``clear_of_posts()`` whether a side ranging may correct the odometry,
+        ``fit_heading`` whether the side walls' slope may correct the heading (at the
+        search's speed: a speedrun's stretch of wall has too few rangings to fit).
 
         The wall PID's output shrinks in proportion above the search speed: a heading
         error moves the mouse sideways in proportion to its speed, so the same gains
         would overcorrect, and oscillate, on a fast speedrun straight."""
         mode, offset_mm, sides = self.sensing.side_offset(readings)
         odo = self.odometry
-        self._watch_wall_heading(mode, sides, travelled, clear_of_posts)
+        if fit_heading:
+            self._watch_wall_heading(mode, sides, travelled, clear_of_posts)
         if mode != self._side_mode:
             self.wall_pid.reset()
             self._side_mode = mode

@@ -72,3 +72,24 @@ def test_where_the_side_walls_end_the_mouse_straightens_up():
     assert set(track) == {2.5, 4.5}
     # over two open cells the mouse holds its line to within 3 mm
     assert abs(track[4.5] - track[2.5]) < 0.003
+
+
+@pytest.mark.parametrize("fit_heading", [True, False])
+def test_a_wall_askew_corrects_the_heading_only_where_asked(fit_heading):
+    """A left wall whose reading falls 3 mm every 60 mm driven (the mouse about 2.9
+    degrees anticlockwise of it, the encoders saying 0): past its post, half of that
+    goes into the encoder heading on a search straight, nothing on a speedrun's."""
+    import math
+
+    s, odometry = steering()
+    t_ms = 0
+    for i in range(12):  # a ranging every 10 mm over 110 mm of wall, clear of the posts
+        r = Readings(t_ms=t_ms, tof_mm={"left": 56 - i // 2, "right": 255}, encoders=(0, 0))
+        s.update(r, 0.002, 0, 0.4, lambda: True, travelled=i * 0.010,
+                 fit_heading=fit_heading)
+        t_ms += 25
+    r = Readings(t_ms=t_ms, tof_mm={"left": 56, "right": 255}, encoders=(0, 0))
+    s.update(r, 0.002, 0, 0.4, lambda: False, travelled=0.12, fit_heading=fit_heading)
+    expected = 0.5 * math.asin(0.0005 / 0.010 * 1.0) if fit_heading else 0.0
+    assert odometry.theta == pytest.approx(expected, abs=math.radians(0.3))
+    assert s.wall_heading.corrections == (1 if fit_heading else 0)
