@@ -110,9 +110,9 @@ class MouseFirmware:
         ranging, a wall ahead from two rangings or a stall), by wall: the first to be
         doubted when the floodfill finds no path."""
         self.walls_doubted = 0
+        """Walls forgotten because without them there was no path."""
         self._doubted: set[tuple[int, int, int]] = set()
         """Walls forgotten once for want of a path: seen again, they are believed."""
-        """Walls forgotten because without them there was no path."""
         self.along_resyncs = 0
         """Times a front ranging moved the cells along a straight."""
         self._unsure_openings: set[int] = set()
