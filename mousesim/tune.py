@@ -110,6 +110,11 @@ MAX_CONFIG_CHARS = 120
 """How much of a base config a mismatch message quotes."""
 POLL_S = 1.0
 """How often the parent reads the study to show the progress of several workers."""
+SCHEMA_RACE_TRIES = 5
+SCHEMA_RACE_PAUSE_S = 0.2
+"""Workers that open a new RDB storage at once race to create its tables: PostgreSQL's
+CREATE TABLE IF NOT EXISTS is not atomic, and the loser's is refused as a duplicate.
+It opens the storage again (the tables are there then), this often, this far apart."""
 
 
 def mission_score(report: dict) -> float:
@@ -320,13 +325,26 @@ def storage_for(url: str | None, default_path: Path) -> optuna.storages.BaseStor
         with warnings.catch_warnings():  # the heartbeat is experimental in Optuna
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)
-            return optuna.storages.RDBStorage(
-                url, heartbeat_interval=HEARTBEAT_S, grace_period=3 * HEARTBEAT_S,
-                heartbeat_stale_trial_callback=retry)
+            return _rdb_storage(url, heartbeat_interval=HEARTBEAT_S,
+                                grace_period=3 * HEARTBEAT_S,
+                                heartbeat_stale_trial_callback=retry)
     path = Path(url.removeprefix("journal:")) if url else default_path
     path.parent.mkdir(parents=True, exist_ok=True)
     backend = optuna.storages.journal.JournalFileBackend(str(path))
     return optuna.storages.journal.JournalStorage(backend)
+
+
+def _rdb_storage(url: str, **options) -> optuna.storages.RDBStorage:
+    """``RDBStorage(url, **options)``, opened again if another worker was making its
+    tables at the same moment (:data:`SCHEMA_RACE_TRIES`)."""
+    import sqlalchemy.exc  # Optuna's own dependency, needed by RDB storages only
+
+    for _ in range(SCHEMA_RACE_TRIES - 1):
+        try:
+            return optuna.storages.RDBStorage(url, **options)
+        except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError):
+            time.sleep(SCHEMA_RACE_PAUSE_S)
+    return optuna.storages.RDBStorage(url, **options)
 
 
 def storage_problem(url: str | None) -> str | None:
@@ -334,7 +352,7 @@ def storage_problem(url: str | None) -> str | None:
     if not (url and "://" in url):
         return None
     try:
-        optuna.storages.RDBStorage(url)
+        _rdb_storage(url)
     except ImportError:
         return "no database driver for it (PostgreSQL: pip install 'mousesim[postgres]')"
     except Exception as error:  # a bad URL, a server that does not answer

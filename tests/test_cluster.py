@@ -83,6 +83,40 @@ def test_two_tune_workers_share_a_postgresql_study_and_survive_a_kill(tmp_path, 
                       default_path=tmp_path / "unused.journal")
 
 
+RACE_ROUNDS = 8
+RACERS = 3
+OPEN_AT_ONCE = """
+import sys, time
+from mousesim import tune
+start, url = float(sys.argv[1]), sys.argv[2]
+time.sleep(max(0.0, start - time.time()))
+problem = tune.storage_problem(url)
+if problem:
+    sys.exit(problem)
+tune.storage_for(url, None)
+"""
+
+
+def test_workers_that_open_a_new_postgresql_storage_at_once_all_open_it():
+    # PostgreSQL refuses one of two CREATE TABLE IF NOT EXISTS at the same moment
+    # (10 of 45 openings failed so before a refused one was opened again)
+    sqlalchemy = pytest.importorskip("sqlalchemy")
+    with postgres_server() as url:
+        admin = sqlalchemy.create_engine(url, isolation_level="AUTOCOMMIT")
+        for round_ in range(RACE_ROUNDS):
+            with admin.connect() as connection:
+                connection.execute(sqlalchemy.text(f"CREATE DATABASE race{round_}"))
+            fresh = url.rsplit("/", 1)[0] + f"/race{round_}"
+            start = time.time() + 2.0  # all have imported Optuna by then
+            racers = [subprocess.Popen([sys.executable, "-c", OPEN_AT_ONCE, str(start), fresh],
+                                       stderr=subprocess.PIPE, text=True)
+                      for _ in range(RACERS)]
+            for racer in racers:
+                _, err = racer.communicate(timeout=WORKER_TIMEOUT_S)
+                assert racer.returncode == 0, err
+        admin.dispose()
+
+
 def _rows(reports):
     return [{k: v for k, v in r.items() if k not in batch.TIMING_FIELDS} for r in reports]
 
