@@ -441,6 +441,8 @@ class MouseFirmware:
         unknown are logged."""
         cell, heading = self.odometry.cell, self.odometry.heading
         for turn, present, periods in self.sensing.cell_walls(readings, at_centre, sense_m):
+            if present is None:  # not seen: left as it was, to be seen from nearer
+                continue
             direction = (heading + turn) % 4
             known = self.walls.wall(cell, direction)
             # a wall already seen from the other side gives way only to a longer look

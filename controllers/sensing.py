@@ -135,10 +135,10 @@ class WallSensing:
         self._zone_t: float | None = None
         """When the side sensors entered the cell ahead (clear of its posts)."""
         self.front_seen: list[tuple[float, bool, int]] = []
-        """Where along the straight each period's front reading put the wall ahead (m),
-        since the last sense point, whether the reading was beyond
-        :meth:`front_clear_mm` (the wall is at least that far), and which ranging it
-        was (:attr:`front_rangings` then)."""
+        """Where along the straight each period's front reading put the wall ahead (m;
+        infinite for a lost ranging), since the last sense point, whether the reading
+        was beyond :meth:`front_clear_mm` (the wall is at least that far), and which
+        ranging it was (:attr:`front_rangings` then)."""
         self.front_rangings = 0
         """Front rangings taken so far (fresh readings)."""
         self.half_passage_mm = half_passage_mm
@@ -212,8 +212,8 @@ class WallSensing:
                 passed.done = True
         front = tof.get("front")
         if front is not None:  # where the wall is along the straight (out of range: far)
-            self.front_seen.append((travelled + front / MM_PER_M,
-                                    front > self.front_clear_mm(heading_error, lateral_m),
+            where = math.inf if front in NO_RANGING_MM else travelled + front / MM_PER_M
+            self.front_seen.append((where, front > self.front_clear_mm(heading_error, lateral_m),
                                     self.front_rangings))
 
     def front_clear_mm(self, heading_error: float, lateral_m: float | None) -> float:
@@ -244,9 +244,10 @@ class WallSensing:
                 votes[side].add(seen)
 
     def cell_walls(self, readings: Readings, at_centre: bool,
-                   sense_m: float | None = None) -> list[tuple[int, bool, int]]:
+                   sense_m: float | None = None) -> list[tuple[int, bool | None, int]]:
         """The walls the sensors see around this cell, as (quarter turns clockwise from
-        the heading, present, control periods of evidence), for the sensors there are.
+        the heading, present, control periods of evidence), for the sensors there are;
+        present is None for a front wall no ranging saw (:meth:`_front_at_sense`).
         ``at_centre``: read standing at the centre, as last confirmed (one period of
         evidence); else at the sense point, just inside the cell, ``sense_m`` along the
         straight, by the votes since the last one. A side with no votes (no ranging
@@ -256,24 +257,11 @@ class WallSensing:
         tof = readings.tof_mm
         walls = []
         if "front" in tof:
-            votes, wall_rangings = Votes(), set()
             if at_centre:
                 now = self._confirmed_or(FRONT, tof["front"] < self.front_centre_wall_mm)
+                walls.append((FRONT, now, 1))
             else:
-                limit_m = sense_m + self.front_wall_mm / MM_PER_M
-                split_m = limit_m - (0.5 - FRONT_WALL_PLAUSIBLE_CELLS) * self.cell_m
-                for where, at_least, ranging in self.front_seen:
-                    if split_m <= where < limit_m:
-                        continue  # a cone split between the far posts and the wall beyond
-                    if not (at_least and where < limit_m):  # else it may be a side wall
-                        votes.add(where < limit_m)
-                        if where < limit_m:
-                            wall_rangings.add(ranging)
-                now = tof["front"] < self.front_wall_mm
-            turn, present, periods = self._decided(votes, FRONT_WALL_SHARE, FRONT, now)
-            if present and wall_rangings and len(wall_rangings) < FRONT_WALL_RANGINGS:
-                periods = min(periods, 1)  # one ranging's word: doubtful
-            walls.append((turn, present, periods))
+                walls.append((FRONT, *self._front_at_sense(tof["front"], sense_m)))
         for side, name in ((LEFT, "left"), (RIGHT, "right")):
             if name not in tof:
                 continue
@@ -285,6 +273,31 @@ class WallSensing:
             else:  # no ranging inside the cell yet: an opening begun is one, unconfirmed
                 walls.append((side, now and self._open_since[side] is None, 0))
         return walls
+
+    def _front_at_sense(self, front_mm: int, sense_m: float) -> tuple[bool | None, int]:
+        """The far wall of the cell entered, at the sense point ``sense_m`` along the
+        straight, by where the front rangings since the last one put it: (present,
+        periods of evidence), present None when every ranging was lost."""
+        limit_m = sense_m + self.front_wall_mm / MM_PER_M
+        split_m = limit_m - (0.5 - FRONT_WALL_PLAUSIBLE_CELLS) * self.cell_m
+        votes, wall_rangings, open_rangings, lost = Votes(), set(), set(), False
+        for where, at_least, ranging in self.front_seen:
+            if where == math.inf:  # a lost ranging places no wall, nor an opening
+                lost = True
+            elif split_m <= where < limit_m:
+                continue  # a cone split between the far posts and the wall beyond
+            elif not (at_least and where < limit_m):  # else it may be a side wall
+                votes.add(where < limit_m)
+                (wall_rangings if where < limit_m else open_rangings).add(ranging)
+        if lost and not votes.periods:
+            return None, 0
+        _, present, periods = self._decided(votes, FRONT_WALL_SHARE, FRONT,
+                                            front_mm < self.front_wall_mm)
+        if present and wall_rangings and len(wall_rangings) < FRONT_WALL_RANGINGS:
+            if open_rangings and max(open_rangings) > max(wall_rangings):
+                return False, 0  # a ranging since saw past it: open, and unsure
+            periods = min(periods, 1)  # one ranging's word: doubtful
+        return present, periods
 
     def _confirmed_or(self, sensor: int, now: bool) -> bool:
         confirmed = self.confirmed[sensor]

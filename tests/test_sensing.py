@@ -224,6 +224,22 @@ def test_a_cone_split_between_a_post_and_an_opening_is_no_vote():
     assert walls(s, reading(front=1000, left=88, right=88), False, SENSE_M)[LEFT] is True
 
 
+def test_a_lost_front_ranging_places_neither_a_wall_nor_an_opening():
+    """A lost ranging (out of range) says nothing of the wall ahead: with most rangings
+    lost, the one that placed the wall decides; with every one lost, the wall is not
+    seen (None: the map keeps what it had)."""
+    wall_m = SENSE_M + 0.089  # the far wall of the cell entered, from the sense point
+    one_in = 0.8 * SENSE_M  # the rangings before it are lost
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 255,
+             lambda t, x: 8190 if x < one_in else round((wall_m - x) * 1000))
+    assert walls(s, reading(front=8190, left=255, right=255), False, SENSE_M)[FRONT] is True
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 255, lambda t, x: 8190)
+    got = s.cell_walls(reading(front=8190, left=255, right=255), False, SENSE_M)
+    assert [w for w in got if w[0] == FRONT] == [(FRONT, None, 0)]
+
+
 def test_a_front_cone_split_between_the_far_posts_and_the_wall_beyond_is_no_vote():
     """A front reading that puts the wall ahead more than a quarter cell beyond the far
     wall of the cell entered (88.8 mm past the sense point), yet short of the wall a cell
@@ -242,20 +258,25 @@ def test_a_front_cone_split_between_the_far_posts_and_the_wall_beyond_is_no_vote
     assert walls(s, reading(front=119, left=255, right=255), False, SENSE_M)[FRONT] is True
 
 
-def test_a_front_wall_seen_by_one_ranging_alone_is_doubtful():
+def test_a_front_wall_seen_by_one_ranging_alone_is_open_if_seen_past_else_doubtful():
     """Out of a turn, a straight begins just short of the sense point. A spurious short
     return held for its whole ranging window outvotes, period by period, the open
-    ranging after it; seen by one ranging alone, the wall counts as one period of
-    evidence (the firmware doubts it first when there is no path). Two rangings that
-    place the wall are evidence of their periods."""
+    ranging after it. Seen by one ranging alone, the wall is open when a later ranging
+    saw past it (no wall can stand nearer than what a ranging reaches), and counts as
+    one period of evidence when the later ranging was lost (the firmware doubts it
+    first when there is no path). Two rangings that place the wall are evidence of
+    their periods."""
     ranging_s, start_m = 0.033, SENSE_M - 0.020
-    for short_rangings, doubtful in ((1, True), (2, False)):
+    lost = 8190
+    for short_rangings, after, expected in ((1, "far", (False, 0)), (1, "lost", (True, 1)),
+                                            (2, "far", (True, None))):
         s = WallSensing(FirmwareConfig())
         t, travelled = 0.0, start_m
         while travelled < SENSE_M:
             far_mm = round((SENSE_M + 0.089 + 0.180 - travelled) * 1000)  # the next cell's
             index = int(t / ranging_s)
-            front = 40 + index if index < short_rangings else far_mm
+            front = 40 + index if index < short_rangings else (far_mm if after == "far"
+                                                               else lost)
             readings = Readings(t_ms=round(t * 1000), encoders=(0, 0),
                                 tof_mm={"front": front, "left": 255, "right": 255})
             s.update(readings)
@@ -264,5 +285,8 @@ def test_a_front_wall_seen_by_one_ranging_alone_is_doubtful():
             travelled += SPEED_MPS * PERIOD_S
         (turn, present, periods), = [w for w in s.cell_walls(
             readings, False, SENSE_M - start_m) if w[0] == FRONT]
-        assert present is True
-        assert (periods == 1) is doubtful, periods
+        assert present is expected[0], (short_rangings, after)
+        if expected[1] is None:
+            assert periods > 1
+        else:
+            assert periods == expected[1], (short_rangings, after, periods)
