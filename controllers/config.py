@@ -118,8 +118,9 @@ last sense point placed one at the far side of the cell entered."""
 FRONT_WALL_RANGINGS = 2
 """A front wall believed at the sense point from fewer distinct rangings than this (one
 ranging, held for every period of its ranging window: a spurious short return does
-that) is open if a ranging since saw past it (a lost ranging sees nothing), else counts
-as one period of evidence, so that it is doubted first when there is no path."""
+that) is open if another ranging of the straight saw past it (a lost ranging sees
+nothing), else counts as one period of evidence, so that it is doubted first when there
+is no path."""
 
 # -- odometry ----------------------------------------------------------------------
 WALL_HEADING_GAIN = 0.5

@@ -294,8 +294,8 @@ class WallSensing:
         _, present, periods = self._decided(votes, FRONT_WALL_SHARE, FRONT,
                                             front_mm < self.front_wall_mm)
         if present and wall_rangings and len(wall_rangings) < FRONT_WALL_RANGINGS:
-            if open_rangings and max(open_rangings) > max(wall_rangings):
-                return False, 0  # a ranging since saw past it: open, and unsure
+            if open_rangings:
+                return False, 0  # another ranging saw past it: open, and unsure
             periods = min(periods, 1)  # one ranging's word: doubtful
         return present, periods
 

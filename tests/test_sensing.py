@@ -261,32 +261,33 @@ def test_a_front_cone_split_between_the_far_posts_and_the_wall_beyond_is_no_vote
 def test_a_front_wall_seen_by_one_ranging_alone_is_open_if_seen_past_else_doubtful():
     """Out of a turn, a straight begins just short of the sense point. A spurious short
     return held for its whole ranging window outvotes, period by period, the open
-    ranging after it. Seen by one ranging alone, the wall is open when a later ranging
-    saw past it (no wall can stand nearer than what a ranging reaches), and counts as
-    one period of evidence when the later ranging was lost (the firmware doubts it
-    first when there is no path). Two rangings that place the wall are evidence of
-    their periods."""
-    ranging_s, start_m = 0.033, SENSE_M - 0.020
+    rangings around it. Seen by one ranging alone, the wall is open when another
+    ranging of the straight saw past it, before or after (no wall can stand nearer
+    than what a ranging reaches), and counts as one period of evidence when the others
+    were lost (the firmware doubts it first when there is no path). Two rangings that
+    place the wall are evidence of their periods."""
+    ranging_s, start_m = 0.033, SENSE_M - 0.030
     lost = 8190
-    for short_rangings, after, expected in ((1, "far", (False, 0)), (1, "lost", (True, 1)),
-                                            (2, "far", (True, None))):
+    # each ranging in turn: S short (a wall at 40 mm), F far (the next cell's wall), L lost
+    for rangings, expected in (("SF", (False, 0)), ("FS", (False, 0)), ("SL", (True, 1)),
+                               ("LS", (True, 1)), ("SSF", (True, None))):
         s = WallSensing(FirmwareConfig())
         t, travelled = 0.0, start_m
         while travelled < SENSE_M:
             far_mm = round((SENSE_M + 0.089 + 0.180 - travelled) * 1000)  # the next cell's
-            index = int(t / ranging_s)
-            front = 40 + index if index < short_rangings else (far_mm if after == "far"
-                                                               else lost)
+            i = min(int(t / ranging_s), len(rangings) - 1)
+            front = {"S": 40 + i, "F": far_mm, "L": lost}[rangings[i]]
             readings = Readings(t_ms=round(t * 1000), encoders=(0, 0),
                                 tof_mm={"front": front, "left": 255, "right": 255})
             s.update(readings)
             s.sample(readings, travelled - start_m, SENSE_M - start_m, t)
             t += PERIOD_S
             travelled += SPEED_MPS * PERIOD_S
+        assert int(t / ranging_s) + 1 >= len(rangings)  # every ranging was taken
         (turn, present, periods), = [w for w in s.cell_walls(
             readings, False, SENSE_M - start_m) if w[0] == FRONT]
-        assert present is expected[0], (short_rangings, after)
+        assert present is expected[0], rangings
         if expected[1] is None:
             assert periods > 1
         else:
-            assert periods == expected[1], (short_rangings, after, periods)
+            assert periods == expected[1], (rangings, periods)
