@@ -306,14 +306,20 @@ class Spin:
 
 @dataclass
 class Celebration(Spin):
-    """Spin anticlockwise for ``seconds``, then on to the next whole turn."""
+    """Spin anticlockwise for half of ``seconds``, on to the next whole turn, then as
+    many whole turns back clockwise. What the encoders miscount per turn (tyre scrub,
+    one wheel a little larger) is a heading error of some degrees after a few turns
+    one way; spun back, it comes out again, and the mouse leaves on the heading it
+    came in on."""
 
     turn: int = 0
     seconds: float = 0.0
     until: float = 0.0
+    back: bool = False
+    """Spinning back clockwise."""
 
     def start(self, m: Motion, handover_pwm: int | None) -> None:
-        self.until = m.odometry.t + self.seconds
+        self.until = m.odometry.t + self.seconds / 2
         self._begin(m, 1, None, m.config.celebration_pwm)
 
     def remaining_rad(self, progress: float, t: float) -> float:
@@ -324,6 +330,14 @@ class Celebration(Spin):
             self.target_counts = math.ceil((progress + CELEBRATION_MIN_EXTRA_TURN * whole)
                                            / whole) * whole
         return OPEN_ENDED_RAD
+
+    def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
+        pwm = super().drive(m, readings, dt)
+        if pwm is None and not self.back:  # the whole turns out are done: as many back
+            self.back = True
+            self._begin(m, -1, self.target_counts, m.config.celebration_pwm)
+            pwm = super().drive(m, readings, dt)
+        return pwm
 
     def finish(self, m: Motion) -> None:
         pass  # not timed as a turn; back on the heading it started on

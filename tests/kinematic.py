@@ -16,10 +16,12 @@ PWM_PER_RAD_S, DEAD_BAND, LAG_S = 2.6, 22, 0.04
 
 
 class KinematicMouse:
-    def __init__(self, maze, dt=0.002, motor_factors=(1.0, 1.0)):
+    def __init__(self, maze, dt=0.002, motor_factors=(1.0, 1.0), track_m=TRACK):
         self.maze, self.dt = maze, dt
         self.motor_factors = motor_factors
         """Each motor's drive factor, on the duty it is given (as the simulator's)."""
+        self.track_m = track_m
+        """The wheels' effective spacing, which the firmware takes to be TRACK."""
         self.x, self.y, self.yaw = 0.5 * CELL, 0.5 * CELL, math.pi / 2
         self.w = [0.0, 0.0]  # wheel speeds (rad/s)
         self.angle = [0.0, 0.0]
@@ -73,7 +75,7 @@ class KinematicMouse:
             self.w[i] += (drive - self.w[i]) * self.dt / LAG_S
             self.angle[i] += self.w[i] * self.dt
         v = WHEEL_R * (self.w[0] + self.w[1]) / 2
-        self.yaw += WHEEL_R * (self.w[1] - self.w[0]) / TRACK * self.dt
+        self.yaw += WHEEL_R * (self.w[1] - self.w[0]) / self.track_m * self.dt
         self.x += v * math.cos(self.yaw) * self.dt
         self.y += v * math.sin(self.yaw) * self.dt
         self.t += self.dt

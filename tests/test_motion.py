@@ -5,7 +5,7 @@ import math
 
 import pytest
 from helpers import open_maze
-from kinematic import CELL, KinematicMouse, geometry
+from kinematic import CELL, TRACK, KinematicMouse, geometry
 
 from controllers.config import BACK_OFF_MAX_S, FirmwareConfig
 from controllers.hal import Command
@@ -126,15 +126,42 @@ def test_an_open_straight_stops_where_it_is_told():
     assert layers.mouse.y == pytest.approx(2.0 * CELL, abs=0.002)
 
 
-def test_a_celebration_spins_for_its_time_and_ends_on_a_whole_turn():
+def test_a_celebration_spins_for_its_time_out_and_back_by_whole_turns():
     layers = Layers(open_maze(3, 3))
     layers.motion.run(Celebration(seconds=2.0))
-    layers.run_until_idle(seconds=10)
-    mouse = layers.mouse
+    mouse, most = layers.mouse, 0.0
+    while not layers.motion.idle and mouse.t < 10:
+        layers.step()
+        most = max(most, mouse.yaw - math.pi / 2)
     assert mouse.t > 2.0
-    assert abs(math.degrees(math.remainder(mouse.yaw - math.pi / 2, 2 * math.pi))) < 2.0
-    assert mouse.yaw - math.pi / 2 > 2 * math.pi  # it spun at least a whole turn
+    assert most > 2 * math.pi  # it spun at least a whole turn anticlockwise
+    assert abs(math.degrees(mouse.yaw - math.pi / 2)) < 2.0  # and all of it back
     assert layers.odometry.heading == 0 and layers.motion.stats.spins_timed == 0
+
+
+def test_a_celebration_spun_back_leaves_on_the_heading_it_came_in_on():
+    """Wheels 3% further apart than the firmware believes (tyre scrub) turn the body
+    3% short of what the encoders count: 11 degrees in a one-way spin of one whole
+    turn. The celebration spins as many whole turns back as it spun out, so the
+    error comes back out."""
+    scrub = 1.03
+    layers = Layers(open_maze(3, 3))
+    layers.mouse = KinematicMouse(open_maze(3, 3), track_m=TRACK * scrub)
+    layers.readings = layers.mouse.readings()
+    layers.read()
+    turned = []
+    for _ in range(round(10.0 / layers.mouse.dt)):
+        if layers.motion.idle and turned:
+            break
+        if layers.motion.idle:
+            layers.motion.run(Celebration(seconds=2.0))
+        layers.step()
+        turned.append(layers.mouse.yaw - math.pi / 2)
+    spun_out = max(turned)
+    assert spun_out > 2 * math.pi / scrub * 0.99  # at least a whole turn by the encoders
+    one_way_error = spun_out * (scrub - 1)  # what a one-way spin of as much would miss by
+    assert math.degrees(one_way_error) > 10
+    assert abs(turned[-1]) < one_way_error / 5
 
 
 def test_clear_stops_the_motors():
