@@ -165,8 +165,9 @@ ARC_SETTLED_RAD_S = 0.5
 and its yaw rate by less than this."""
 ARC_MAX_LENGTHS = 2.0
 """A smooth turn ends, settled or not, this many profile lengths after its start."""
-CELEBRATION_MIN_EXTRA_TURN = 0.25
-"""A celebration ends on a whole turn at least this much of a turn after its time."""
+CELEBRATION_BRAKE_TURN = 0.25
+"""A celebration's spin out brakes to rest over this much of a turn once half its time
+is up."""
 OPEN_ENDED_RAD = 1e6
 """The distance to go (rad) of a spin that has no end yet: the braking curve stays flat."""
 CRUISE_AVERAGING = 0.01

@@ -32,7 +32,7 @@ from .config import (
     ARC_SETTLED_DEG,
     ARC_SETTLED_RAD_S,
     BACK_OFF_MAX_S,
-    CELEBRATION_MIN_EXTRA_TURN,
+    CELEBRATION_BRAKE_TURN,
     CRUISE_AVERAGING,
     CRUISE_RAMP_FACTOR,
     FIRST_SPIN_GUESS_S,
@@ -306,11 +306,10 @@ class Spin:
 
 @dataclass
 class Celebration(Spin):
-    """Spin anticlockwise for half of ``seconds``, on to the next whole turn, then as
-    many whole turns back clockwise. What the encoders miscount per turn (tyre scrub,
-    one wheel a little larger) is a heading error of some degrees after a few turns
-    one way; spun back, it comes out again, and the mouse leaves on the heading it
-    came in on."""
+    """Spin anticlockwise for half of ``seconds``, then back clockwise as far. What
+    the encoders miscount per turn of a spin (tyre scrub, one wheel a little larger)
+    is a heading error of some degrees after a few turns one way; spun back, it comes
+    out again, and the mouse leaves on the heading it came in on."""
 
     turn: int = 0
     seconds: float = 0.0
@@ -325,15 +324,14 @@ class Celebration(Spin):
     def remaining_rad(self, progress: float, t: float) -> float:
         if self.target_counts is not None:
             return super().remaining_rad(progress, t)
-        if t >= self.until:  # time's up: on to a whole turn, braking from the next period
-            whole = 2 * math.pi * self.counts_per_rad
-            self.target_counts = math.ceil((progress + CELEBRATION_MIN_EXTRA_TURN * whole)
-                                           / whole) * whole
+        if t >= self.until:  # half the time: brake, from the next period
+            self.target_counts = progress + CELEBRATION_BRAKE_TURN * 2 * math.pi * (
+                self.counts_per_rad)
         return OPEN_ENDED_RAD
 
     def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
         pwm = super().drive(m, readings, dt)
-        if pwm is None and not self.back:  # the whole turns out are done: as many back
+        if pwm is None and not self.back:  # spun out: as far back
             self.back = True
             self._begin(m, -1, self.target_counts, m.config.celebration_pwm)
             pwm = super().drive(m, readings, dt)

@@ -126,15 +126,17 @@ def test_an_open_straight_stops_where_it_is_told():
     assert layers.mouse.y == pytest.approx(2.0 * CELL, abs=0.002)
 
 
-def test_a_celebration_spins_for_its_time_out_and_back_by_whole_turns():
+def test_a_celebration_spins_out_for_half_its_time_and_as_far_back():
     layers = Layers(open_maze(3, 3))
     layers.motion.run(Celebration(seconds=2.0))
     mouse, most = layers.mouse, 0.0
     while not layers.motion.idle and mouse.t < 10:
         layers.step()
         most = max(most, mouse.yaw - math.pi / 2)
+        if mouse.t <= 1.0:
+            assert mouse.yaw - math.pi / 2 >= 0  # anticlockwise for the first half
     assert mouse.t > 2.0
-    assert most > 2 * math.pi  # it spun at least a whole turn anticlockwise
+    assert most > math.pi / 2  # it spun
     assert abs(math.degrees(mouse.yaw - math.pi / 2)) < 2.0  # and all of it back
     assert layers.odometry.heading == 0 and layers.motion.stats.spins_timed == 0
 
@@ -142,23 +144,19 @@ def test_a_celebration_spins_for_its_time_out_and_back_by_whole_turns():
 def test_a_celebration_spun_back_leaves_on_the_heading_it_came_in_on():
     """Wheels 3% further apart than the firmware believes (tyre scrub) turn the body
     3% short of what the encoders count: 11 degrees in a one-way spin of one whole
-    turn. The celebration spins as many whole turns back as it spun out, so the
-    error comes back out."""
+    turn. The celebration spins back as far as it spun out, so the error comes back
+    out."""
     scrub = 1.03
     layers = Layers(open_maze(3, 3))
     layers.mouse = KinematicMouse(open_maze(3, 3), track_m=TRACK * scrub)
     layers.readings = layers.mouse.readings()
     layers.read()
+    layers.motion.run(Celebration(seconds=8.0))
     turned = []
-    for _ in range(round(10.0 / layers.mouse.dt)):
-        if layers.motion.idle and turned:
-            break
-        if layers.motion.idle:
-            layers.motion.run(Celebration(seconds=2.0))
+    while not layers.motion.idle and layers.mouse.t < 20:
         layers.step()
         turned.append(layers.mouse.yaw - math.pi / 2)
     spun_out = max(turned)
-    assert spun_out > 2 * math.pi / scrub * 0.99  # at least a whole turn by the encoders
     one_way_error = spun_out * (scrub - 1)  # what a one-way spin of as much would miss by
     assert math.degrees(one_way_error) > 10
     assert abs(turned[-1]) < one_way_error / 5
