@@ -69,7 +69,7 @@ from .hal import (
 from .motion import BackOff, Celebration, Motion, SmoothTurn, Spin, Straight
 from .odometry import Odometry
 from .planner import ARRIVED, Planner
-from .sensing import WallSensing
+from .sensing import LEFT, RIGHT, WallSensing
 from .steering import Steering
 from .wallmap import HEADING_NAMES, WallMap, step, wall_key
 
@@ -102,9 +102,9 @@ class MouseFirmware:
         self.walls_corrected = 0
         """Side walls a whole pass found otherwise than believed."""
         self.stalls = 0
+        """Times it was blocked driving, and backed off."""
         self.turn_stalls = 0
         """Of the stalls, those in a turn (smooth or in place)."""
-        """Times it was blocked driving, and backed off."""
         self._doubtful: dict[tuple[int, int, int], tuple[tuple[int, int], int]] = {}
         """Walls believed on too little evidence (no votes at the sense point, one front
         ranging, a wall ahead from two rangings or a stall), by wall: the first to be
@@ -119,6 +119,11 @@ class MouseFirmware:
         """Directions out of the cell just entered that are open on no votes (seen at
         the sense point only, or not yet): the mouse stops and turns in place there
         rather than turning smoothly into what may be a wall."""
+        self._turning_into: tuple[Straight, int, int] | None = None
+        """A smooth turn decided at the sense point and not yet begun: (the straight
+        that turns, quarter turns clockwise, the side sensor of that side)."""
+        self.turns_called_off = 0
+        """Smooth turns not begun: the side they turned into read a wall first."""
         self._stall_since: float | None = None
         self._stall_counts = (0, 0)
         self._stall_expected = [0.0, 0.0]
@@ -229,6 +234,8 @@ class MouseFirmware:
             self.sensing.sample(readings, travelled, straight.next_sense_m, odo.t,
                                 odo.heading_error(), odo.lateral.offset_m)
             self._check_passed_walls()
+            if self._turning_into is not None:
+                self._check_turn_side(straight, travelled)
         if travelled < straight.next_sense_m:
             return
         sense_m = straight.next_sense_m
@@ -277,6 +284,24 @@ class MouseFirmware:
         centre_m = self._centre_m(straight)
         if straight.stop_m is None or straight.stop_m > centre_m:
             self.motion.stop_at(max(centre_m, travelled))
+
+    def _check_turn_side(self, straight: Straight, travelled: float) -> None:
+        """Between the sense point and a smooth turn's start, a reading of a wall of
+        this cell on the side the turn goes into (the opening decided on was a ranging
+        or two lost near the posts) calls the turn off: the wall is believed, and the
+        mouse stops at the centre to decide again (where a whole pass's votes have the
+        last word on it)."""
+        watched, turn, side = self._turning_into
+        if watched is not straight or straight.turn_m is None or travelled >= straight.turn_m:
+            self._turning_into = None
+            return
+        if not self.sensing.sees_wall(side):
+            return
+        self._turning_into = None
+        self.turns_called_off += 1
+        odo = self.odometry
+        self._believe_inferred_wall(odo.cell, (odo.heading + turn) % 4)
+        self.motion.stop_instead_of_turning(self._centre_m(straight))
 
     def _resync_along(self, readings: Readings, straight: Straight,
                       travelled: float) -> None:
@@ -473,7 +498,9 @@ class MouseFirmware:
         turn = (direction - heading) % 4 if isinstance(direction, int) else 0
         if turn in (1, 3) and self.motion.arc_profile and direction not in self._unsure_openings:
             self.planner.log_turn(turn)
+            straight = self.motion.current
             self.motion.turn_at(centre_m, turn, then=self._search_straight())
+            self._turning_into = (straight, turn, RIGHT if turn == 1 else LEFT)
             return
         self.motion.stop_at(centre_m)
 

@@ -432,6 +432,14 @@ class Motion:
         self.current.turn_m = centre_m - self.turn_size_m
         self.queue.extend((SmoothTurn(turn), then))
 
+    def stop_instead_of_turning(self, centre_m: float) -> None:
+        """The straight under way stops at the cell centre ``centre_m`` from its start
+        instead of turning smoothly round it: the turn, and what was to follow it, are
+        dropped."""
+        self.current.turn_m = None
+        self.current.stop_m = centre_m
+        self.queue.clear()
+
     def place_end(self, centre_m: float) -> None:
         """The straight under way ends (a stop, or the start of its smooth turn) by the
         cell centre ``centre_m`` from its start, as a front ranging placed it."""

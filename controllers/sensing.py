@@ -299,6 +299,10 @@ class WallSensing:
             periods = min(periods, 1)  # one ranging's word: doubtful
         return present, periods
 
+    def sees_wall(self, sensor: int) -> bool:
+        """This period's reading of ``sensor`` is of a wall of this cell."""
+        return self._seen_now[sensor] is True
+
     def _confirmed_or(self, sensor: int, now: bool) -> bool:
         confirmed = self.confirmed[sensor]
         return now if confirmed is None else confirmed

@@ -630,6 +630,48 @@ def test_an_opening_seen_on_no_evidence_is_turned_into_from_a_stop():
     assert slowest[True] < 0.01  # it stops and turns in place
 
 
+def test_a_wall_read_before_a_smooth_turn_begins_calls_the_turn_off():
+    """North from the start, (0, 1) has a wall east and the way on is north, then east
+    and back south to the goal. Its east wall is misread open at the sense point (two
+    lost rangings near the posts do that), and east is the shorter way: the mouse
+    decides to turn smoothly into it. The side sensor's next reading, a wall, calls the
+    turn off before it begins: the mouse stops at the centre, the wall believed, and
+    goes north instead, never swinging towards the wall."""
+    from mousesim.maze import EAST, NORTH, SOUTH, WEST
+
+    def walls(c, d):
+        open_ = {((0, 0), NORTH), ((0, 1), SOUTH), ((0, 1), NORTH), ((0, 2), SOUTH),
+                 ((0, 2), EAST), ((1, 2), WEST), ((1, 2), EAST), ((2, 2), WEST),
+                 ((2, 2), SOUTH), ((2, 1), NORTH)}
+        return (c, d) not in open_
+    maze = Maze.from_cell_walls(3, 3, walls, start=(0, 0), goals=((2, 1),))
+    firmware = firmware_for(maze, search_turn_radius_cells=0.30)
+    seen, misread = firmware.sensing.cell_walls, []
+
+    def east_misread_open(readings, at_centre, sense_m=None):
+        got = seen(readings, at_centre, sense_m)
+        if not at_centre and firmware.odometry.cell == (0, 1) and not misread:
+            misread.append(True)
+            return [(turn, False, 10) if turn == 1 else (turn, present, periods)
+                    for turn, present, periods in got]
+        return got
+
+    firmware.sensing.cell_walls = east_misread_open
+    mouse = KinematicMouse(maze)
+    readings, furthest_east = mouse.readings(), 0.0
+    while firmware.telemetry().phase not in (DONE, FAILED) and mouse.t < 120:
+        readings = mouse.step(firmware.loop(readings))
+        if firmware.telemetry().phase == WAIT:
+            mouse.button_until = mouse.t + 0.05
+        if mouse.cell == (0, 1):
+            furthest_east = max(furthest_east, mouse.x)
+    t = firmware.telemetry()
+    assert misread and firmware.turns_called_off == 1
+    assert t.phase == DONE, t.message
+    assert believed_walls_are_true(t, maze)
+    assert furthest_east < 0.5 * CELL + 0.01  # on the centre line, not into the turn
+
+
 def test_the_front_ranging_of_a_known_wall_ahead_takes_an_along_error_out():
     """A corridor of four cells. Back at rest in the goal, the mouse is moved 45 mm on
     (as a turn may leave it, unknown to its odometry). Driving home, the front sensor
