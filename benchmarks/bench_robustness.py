@@ -3,9 +3,10 @@
 Run: python benchmarks/bench_robustness.py [--sample quick|stated|full] [--only NAME ...]
 (writes the "robustness" section of BENCHMARKS.md and out/robustness-*.json)
 
-Each setting is the default (ideal) world with one imperfection changed, at the
-level a real maze and real parts show and at twice it; ``seed N`` draws another
-set of the default imperfections; ``contest world, seed N`` is the ``contest``
+Each setting is the ideal world with one imperfection changed, at the level a real
+maze and real parts show and at twice it; ``seed N`` draws another set of the ideal
+world's imperfections (the motors' mismatch, the parts' noise); ``contest world,
+seed N`` is the ``contest``
 world (mousesim/worlds.py) over ten seeds. The samples (fixed, sorted file lists):
 
 - ``quick``: every 12th classic file, every 3rd half-size file, 10 generated;
@@ -33,7 +34,7 @@ from mousesim.batch import pct  # noqa: E402
 from mousesim.config import from_tables  # noqa: E402
 from mousesim.runner import TABLES, MissionConfig, load_config  # noqa: E402
 from mousesim.sim import SimConfig  # noqa: E402
-from mousesim.worlds import DEFAULT_WORLD, merged, world_tables  # noqa: E402
+from mousesim.worlds import merged, world_tables  # noqa: E402
 
 
 def _sim(**changes):
@@ -42,6 +43,10 @@ def _sim(**changes):
 
 def _tof(**changes):
     return {"tof": changes}
+
+
+SINGLE_IMPERFECTION_WORLD = "ideal"
+"""The world each single imperfection is added to."""
 
 
 def _twice(tables: dict) -> dict:
@@ -89,7 +94,7 @@ def config_for(changes: dict) -> MissionConfig:
     if "tables" in changes:
         base = MissionConfig(**from_tables(changes["tables"], TABLES))
     else:
-        base = load_config(None, changes.get("world", DEFAULT_WORLD))
+        base = load_config(None, changes.get("world", SINGLE_IMPERFECTION_WORLD))
     sim_changes = dict(changes.get("sim", {}))
     tof = dataclasses.replace(base.sim.tof, **changes.get("tof", {}))
     return dataclasses.replace(base, sim=dataclasses.replace(base.sim, tof=tof, **sim_changes))

@@ -446,7 +446,9 @@ def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | No
     is called from here as the study grows; ``on_mission`` (the missions of the trial
     under way) only with one job. With ``scheduler`` the ``jobs`` workers are tasks on
     that Dask cluster (whose machines must all reach the storage: an RDB URL, or a
-    journal on a filesystem they share)."""
+    journal on a filesystem they share). ``base`` is the config the trials change:
+    ``MissionConfig()`` (the ideal world) unless given; the command line's is that of
+    its ``--world``, contest by default."""
     base = base or MissionConfig()
     study, setup = open_study(files, storage=storage, study_name=study_name, base=base,
                               seeds=range(seeds), objectives=objectives,

@@ -1,7 +1,7 @@
 """Named worlds: sets of imperfections a config starts from (``--world NAME``).
 
-- ``ideal``: the defaults, a clean world for debugging: one ray per sensor, no lost
-  rangings, readings without latency.
+- ``ideal``: the config's own defaults (``MissionConfig()``), a clean world for
+  debugging: one ray per sensor, no lost rangings, readings without latency.
 - ``contest``: the parts and the maze as a contest shows them: the ToF parts' 25-degree
   cone, range-status failures that grow with distance and incidence, occasional
   crosstalk and lost rangings, and the ranging window's latency; a maze built to a
@@ -11,7 +11,9 @@
   The figures and their
   sources are in models/README.md ("The contest world").
 
-A config file's own values apply on top of the world's.
+A config file's own values apply on top of the world's. ``contest`` is the default
+world of the command line (``run``, ``batch``, ``tune``, ``mms``, ``drive``, ``world
+export``), so that the figures it gives are those of a real maze and real parts.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ WORLDS: dict[str, dict[str, dict]] = {
         }},
     },
 }
-DEFAULT_WORLD = "ideal"
+DEFAULT_WORLD = "contest"
 
 
 def world_tables(name: str) -> dict[str, dict]:

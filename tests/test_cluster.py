@@ -14,6 +14,7 @@ from services import dask_cluster, postgres_server, wait_for
 
 from mousesim import batch, mazegen, tune
 from mousesim import maze as mazes
+from mousesim.runner import load_config
 
 SMALL = (5, 3)
 WORKER_TIMEOUT_S = 300
@@ -43,6 +44,7 @@ def test_two_tune_workers_share_a_postgresql_study_and_survive_a_kill(tmp_path, 
                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
         first, second = worker(1), worker(2)
+        cli_base = load_config(None)  # the workers' base: the command line's default world
         storage = tune.storage_for(url, tmp_path / "unused.journal")
 
         def study():
@@ -69,7 +71,7 @@ def test_two_tune_workers_share_a_postgresql_study_and_survive_a_kill(tmp_path, 
         # is failed and run again, and the study reaches its new count
         monkeypatch.setattr(tune, "HEARTBEAT_S", 1)
         time.sleep(3 * tune.HEARTBEAT_S + 1)
-        tune.tune([maze], 8, storage=url, study_name="shared", seed=3,
+        tune.tune([maze], 8, storage=url, study_name="shared", seed=3, base=cli_base,
                   default_path=tmp_path / "unused.journal")
         trials = study().trials
         assert _finished(study()) >= 8
@@ -79,7 +81,7 @@ def test_two_tune_workers_share_a_postgresql_study_and_survive_a_kill(tmp_path, 
         # the setup is the study's: another maze set is refused here too
         other = _maze_files(tmp_path, (8,))
         with pytest.raises(tune.StudyMismatch, match="mazes g7, not g8"):
-            tune.tune(other, 9, storage=url, study_name="shared",
+            tune.tune(other, 9, storage=url, study_name="shared", base=cli_base,
                       default_path=tmp_path / "unused.journal")
 
 

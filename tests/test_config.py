@@ -3,7 +3,7 @@
 import pytest
 
 from mousesim.config import ConfigError
-from mousesim.runner import load_config
+from mousesim.runner import MissionConfig, load_config
 
 BAD_VALUES = [
     # (file text, line at fault, words the message must hold)
@@ -65,7 +65,9 @@ def test_values_at_the_edges_of_their_ranges_are_accepted(tmp_path):
 def test_a_named_world_is_the_base_a_config_file_applies_on_top_of(tmp_path):
     from mousesim.worlds import WORLDS
 
-    assert load_config(None).sim.tof.rays == 1  # ideal: today's defaults
+    assert load_config(None, "ideal").sim.tof.rays == 1  # ideal: the config's defaults
+    assert load_config(None, "ideal") == MissionConfig()
+    assert load_config(None) == load_config(None, "contest")  # the default world
     contest = load_config(None, "contest")
     for key, value in WORLDS["contest"]["sim"]["tof"].items():
         assert getattr(contest.sim.tof, key) == value, key

@@ -91,7 +91,7 @@ def test_wall_map_errors_counts_each_wrong_wall_once():
 def test_config_file_changes_the_run(tmp_path):
     path = tmp_path / "fast.toml"
     path.write_text("[firmware]\nbase_pwm = 110\n[run]\ntime_limit_s = 1.5\n")
-    config = load_config(path)
+    config = load_config(path, "ideal")
     assert config.firmware.base_pwm == 110 and config.run.time_limit_s == 1.5
     # in the first straight, before the first decision: the faster search covers more
     slow = Mission(SMALL, MissionConfig(run=RunConfig(time_limit_s=1.5)), seed=1).run()
@@ -195,7 +195,7 @@ def test_the_report_gives_the_motors_and_the_gains_the_firmware_measured(tmp_pat
     by less than the whole duty above the dead band would; matched motors near one."""
     path = tmp_path / "mismatch.toml"
     path.write_text("[sim]\nmotor_factors = [1.06, 0.94]\n[run]\ntime_limit_s = 30\n")
-    report = Mission(SMALL, load_config(path), seed=1).run()
+    report = Mission(SMALL, load_config(path, "ideal"), seed=1).run()
     motors = report["motors"]
     assert motors["drive_factors"] == [1.06, 0.94]
     left, right = motors["measured_gains"]
