@@ -241,7 +241,7 @@ def cmd_run(args) -> int:
         except KeyboardInterrupt as stop:
             interrupted = stop
             report = stop.args[0] if stop.args else mission.report()
-    return _finish_run(args.json, report, format_summary(report), interrupted)
+    return _finish_run(args.json, report, format_summary(report, args.world), interrupted)
 
 
 def _viewer_can_start(recording: str | None) -> bool:

@@ -11,14 +11,15 @@ def _fmt(value, unit: str = "", digits: int = 1) -> str:
     return f"{value}{unit}"
 
 
-def format_summary(report: dict) -> str:
-    """A few aligned lines: outcome, exploration, speedrun, quality, cost."""
+def format_summary(report: dict, world: str | None = None) -> str:
+    """A few aligned lines: outcome, exploration, speedrun, quality, cost; ``world``:
+    the named world the config started from, if it is known."""
     explore, speedrun = report["explore"], report["speedrun"]
     outcome = "SUCCESS" if report["success"] else f"FAILED: {report['failure']}"
     w, h = report["size"]
     rows = [
         ("maze", f"{report['maze'] or '(unnamed)'} ({w}x{h}), strategy {report['strategy']}, "
-                 f"seed {report['seed']}"),
+                 f"seed {report['seed']}" + (f", world {world}" if world else "")),
         ("outcome", outcome),
         ("explore", f"{_fmt(explore['sim_time_s'], ' s')}, {explore['steps']} cell moves, "
                     f"{explore['cells_visited']} cells, {_fmt(explore['distance_m'], ' m', 2)}"),

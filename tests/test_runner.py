@@ -127,6 +127,7 @@ def test_run_command_exit_status_json_and_summary(tmp_path, shared_mazes):
     report = json.loads(out.read_text())
     assert report["success"] and report["size"] == [5, 5]
     assert "SUCCESS" in result.stdout and "speedrun" in result.stdout
+    assert "seed 7, world contest" in result.stdout  # the default world, named
 
 
 def test_unsolvable_maze_fails_cleanly_inside_the_limit(tmp_path, shared_mazes):
