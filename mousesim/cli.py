@@ -442,6 +442,9 @@ def cmd_tune(args) -> int:
                           on_trial=on_trial, on_mission=on_mission, scheduler=args.scheduler)
     except tune.StudyMismatch as error:
         raise UsageError(str(error)) from None
+    except tune.WorkerLost as error:
+        print(f"mousesim: {error}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt as stop:
         signals.stopping()
         print("mousesim: interrupted; the same command resumes the study", file=sys.stderr)

@@ -110,6 +110,10 @@ MAX_CONFIG_CHARS = 120
 """How much of a base config a mismatch message quotes."""
 POLL_S = 1.0
 """How often the parent reads the study to show the progress of several workers."""
+WORKER_STOP_S = 30.0
+"""How long a worker stopped by SIGTERM has to record its trial as failed and end."""
+WORKER_STOPPED_STATUS = 3
+"""The exit status of a worker stopped by SIGTERM (not an error)."""
 SCHEMA_RACE_TRIES = 5
 SCHEMA_RACE_PAUSE_S = 0.2
 """Workers that open a new RDB storage at once race to create its tables: PostgreSQL's
@@ -469,36 +473,73 @@ def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | No
     return study
 
 
-def _worker_init() -> None:
-    """Ctrl-C and a closed terminal are the parent's, which ends the pool (by SIGTERM)."""
+class WorkerLost(RuntimeError):
+    """A worker process ended (killed) before the study had its trials."""
+
+
+def _work_in_process(job: Job, errors) -> None:
+    """A worker process's body. Ctrl-C and a closed terminal are the parent's, which
+    stops the workers by SIGTERM; SIGTERM while trials run stops them as Ctrl-C would,
+    so that Optuna records the trial under way as failed, not running for ever. An
+    error is sent to the parent through ``errors`` (a pipe's end)."""
     for signum in STOP_SIGNALS:
         if signum != signal.SIGTERM:
             signal.signal(signum, signal.SIG_IGN)
-
-
-def _work_in_pool(job: Job) -> None:
-    # SIGTERM while trials run stops them as Ctrl-C would, so Optuna records the trial
-    # under way as failed, not running for ever; then the worker ends quietly
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         work(job)
     except KeyboardInterrupt:
+        raise SystemExit(WORKER_STOPPED_STATUS) from None
+    except BaseException as error:
+        errors.send(error)
         raise SystemExit(1) from None
-    finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _work_in_processes(jobs: list[Job], study: optuna.Study,
                        on_trial: Callable[[optuna.Study], None] | None) -> None:
-    with multiprocessing.get_context("spawn").Pool(len(jobs), _worker_init) as pool:
-        result = pool.map_async(_work_in_pool, jobs)
+    """One spawned process per job, stopped by SIGTERM when the parent is (and killed if
+    it has not ended in WORKER_STOP_S). Plain processes, not a pool: a pool stopped
+    while its workers ran could wait for ever on a queue one of them held."""
+    context = multiprocessing.get_context("spawn")
+    pipes = [context.Pipe(duplex=False) for _ in jobs]
+    workers = [context.Process(target=_work_in_process, args=(job, sender), daemon=True)
+               for job, (_, sender) in zip(jobs, pipes)]
+    for worker in workers:
+        worker.start()
 
-        def done() -> bool:
-            result.wait(POLL_S)
-            return result.ready()
+    def done() -> bool:
+        deadline = time.monotonic() + POLL_S
+        for worker in workers:
+            worker.join(max(0.0, deadline - time.monotonic()))
+        return not any(worker.is_alive() for worker in workers)
 
+    try:
         _watch(done, study, on_trial)
-        result.get()  # a worker's error is raised here
+    except BaseException:
+        _stop(workers)
+        raise
+    for receiver, _ in pipes:
+        if receiver.poll():
+            raise receiver.recv()  # a worker's error
+    lost = [worker.exitcode for worker in workers if worker.exitcode]
+    if lost and finished(study) < jobs[0].trials:
+        raise WorkerLost(f"a worker ended (exit status {lost[0]}) before the study had its "
+                         f"{jobs[0].trials} trials ({finished(study)} finished); the same "
+                         "command resumes it")
+
+
+def _stop(workers: list) -> None:
+    """SIGTERM each worker that runs (its trial under way is recorded as failed), then
+    wait for them, killing any still there after WORKER_STOP_S."""
+    for worker in workers:
+        if worker.is_alive():
+            worker.terminate()
+    deadline = time.monotonic() + WORKER_STOP_S
+    for worker in workers:
+        worker.join(max(0.0, deadline - time.monotonic()))
+        if worker.is_alive():
+            worker.kill()
+            worker.join()
 
 
 def _watch(done: Callable[[], bool], study: optuna.Study,

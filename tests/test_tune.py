@@ -3,6 +3,7 @@ worker, prunes what cannot win, resumes after a kill, and writes a config that r
 what the trial ran."""
 
 import json
+import os
 import signal
 import statistics
 import subprocess
@@ -317,5 +318,54 @@ def test_a_stopped_study_on_two_processes_ends_cleanly_and_resumes(tmp_path):
     assert optuna.trial.TrialState.FAIL in states
     result = subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stderr
+    finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    assert sum(t.state in finished for t in _trials(journal)) >= 8 and out.exists()
+
+
+def _children(pid):
+    """The process ids of ``pid``'s children (Linux's /proc)."""
+    path = f"/proc/{pid}/task/{pid}/children"
+    try:
+        with open(path) as f:
+            return [int(c) for c in f.read().split()]
+    except OSError:
+        pytest.skip(f"no {path} on this system: the workers cannot be found")
+
+
+def test_a_worker_killed_mid_study_leaves_the_other_to_finish_it(tmp_path):
+    """One of two workers killed (as the kernel's out-of-memory killer would): the other
+    runs the study to its trials, and the command ends, the best written."""
+    files = _mazes(tmp_path)
+    journal, out = tmp_path / "k.journal", tmp_path / "best.toml"
+    command = [sys.executable, "-m", "mousesim", "tune", "--mazes", *map(str, files),
+               "--trials", "8", "--jobs", "2", "--journal", str(journal), "--out", str(out)]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def workers():
+        # the parent's children but the resource tracker (which runs no trials)
+        found = []
+        for pid in _children(proc.pid):
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as f:
+                    if b"resource_tracker" not in f.read():
+                        found.append(pid)
+            except OSError:
+                pass
+        return found
+
+    def started():
+        try:
+            return (len(workers()) == 2 and journal.exists()
+                    and any(t.state.is_finished() for t in _trials(journal)))
+        except KeyError:
+            return False
+
+    deadline = time.time() + 300
+    while time.time() < deadline and not started():
+        time.sleep(0.3)
+    assert started()
+    os.kill(workers()[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
     finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     assert sum(t.state in finished for t in _trials(journal)) >= 8 and out.exists()
