@@ -451,21 +451,13 @@ class MouseFirmware:
 
         The mark is set from the last ranging and where the mouse was when it was
         taken, so that a ranging from just before the wall became known (a half-size
-        cell leaves little room after the sense point) still counts. A stop the mouse
-        is within ALONG_RESYNC_DEADBAND_CELLS of (braking, or at rest) only moves
-        nearer: this close to the wall the part reads long as often as short (below its
-        reliable range), and a long reading must not drive it on into the wall."""
+        cell leaves little room after the sense point) still counts."""
         odo = self.odometry
         if straight.front_ranging is None or self.walls.wall(odo.cell, odo.heading) is not True:
             return
         front, travelled_then = straight.front_ranging
-        end_m = travelled_then + (front - self.sensing.front_at_centre_mm) / MM_PER_M
-        stop_m = straight.stop_m
-        near_m = ALONG_RESYNC_DEADBAND_CELLS * self.config.geometry.cell_m
-        if (stop_m is not None and end_m > stop_m
-                and odo.travelled(straight.ref) >= stop_m - near_m):
-            return
-        self.motion.place_end(end_m)
+        self.motion.place_end(
+            travelled_then + (front - self.sensing.front_at_centre_mm) / MM_PER_M)
 
     def _log_walls(self, readings: Readings, at_centre: bool,
                    sense_m: float | None = None, revisit: bool = False) -> None:
