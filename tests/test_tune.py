@@ -292,12 +292,18 @@ def test_killed_study_resumes_and_best_toml_changes_the_run(tmp_path):
     assert a["explore"]["distance_m"] != b["explore"]["distance_m"]
 
 
-def test_a_stopped_study_on_two_processes_ends_cleanly_and_resumes(tmp_path):
+def _two_worker_study(tmp_path):
+    """``tune --jobs 2`` of 8 trials started: (its process, command, journal, best file)."""
     files = _mazes(tmp_path)
     journal, out = tmp_path / "s.journal", tmp_path / "best.toml"
     command = [sys.executable, "-m", "mousesim", "tune", "--mazes", *map(str, files),
                "--trials", "8", "--jobs", "2", "--journal", str(journal), "--out", str(out)]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc, command, journal, out
+
+
+def test_a_stopped_study_on_two_processes_ends_cleanly_and_resumes(tmp_path):
+    proc, command, journal, out = _two_worker_study(tmp_path)
 
     def started():
         try:
@@ -335,11 +341,7 @@ def _children(pid):
 def test_a_worker_killed_mid_study_leaves_the_other_to_finish_it(tmp_path):
     """One of two workers killed (as the kernel's out-of-memory killer would): the other
     runs the study to its trials, and the command ends, the best written."""
-    files = _mazes(tmp_path)
-    journal, out = tmp_path / "k.journal", tmp_path / "best.toml"
-    command = [sys.executable, "-m", "mousesim", "tune", "--mazes", *map(str, files),
-               "--trials", "8", "--jobs", "2", "--journal", str(journal), "--out", str(out)]
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc, _, journal, out = _two_worker_study(tmp_path)
 
     def workers():
         # the parent's children but the resource tracker (which runs no trials)
