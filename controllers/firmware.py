@@ -77,8 +77,8 @@ __all__ = ["CELEBRATE", "DONE", "DRIVE", "EXPLORE", "FAILED", "IDLE", "PHASES", 
            "RETURN", "ROTATE", "SPEEDRUN", "SR_DRIVING", "SR_TURNING", "WAIT",
            "FirmwareConfig", "Geometry", "MouseFirmware"]
 
-STALL_WATCHED = (Straight, SmoothTurn, Spin)
-"""The moves the stall watch looks after (a celebration spins in the open goal)."""
+STALL_WATCHED = (Straight, SmoothTurn, Spin, Celebration)
+"""The moves the stall watch looks after."""
 STALL_WATCHED_PHASES = (*SEARCH_PHASES, RACE)
 
 
@@ -366,8 +366,9 @@ class MouseFirmware:
         it read the wall ahead as open: believe a wall at the end of the cell if it is
         past the centre. In a turn (its nose or a corner wedged against a wall it cut
         too close, or turned into): the turn is given up. Either way it backs off,
-        towards the centre, and decides again. In the speedrun it has crashed: the
-        motors stop, and the run ends, reported, rather than pushing on."""
+        towards the centre, and decides again. A celebration held spins back the way
+        it came (held that way too, it is a turn given up). In the speedrun it has crashed: the motors stop, and the run ends,
+        reported, rather than pushing on."""
         move, odo = self.motion.current, self.odometry
         # a straight drives with both motors forward, a turn with either one
         drive = min(left, right) if move.__class__ is Straight else max(abs(left), abs(right))
@@ -392,6 +393,9 @@ class MouseFirmware:
             return
         self._stall_since = None
         self.stalls += 1
+        if move.__class__ is Celebration and move.held(self.motion):
+            self.turn_stalls += 1
+            return
         if self.phase == RACE:
             self._fail("CRASHED")
             return

@@ -281,10 +281,15 @@ class Spin:
         """Body radians still to turn at ``t``, after ``progress`` counts per wheel."""
         return (self.target_counts - progress) / self.counts_per_rad
 
+    def _wheel_progress(self, m: Motion) -> tuple[int, int]:
+        """Counts each wheel has turned the way of the spin since it began."""
+        encoders = m.odometry.encoders
+        return ((encoders[0] - self.ref[0]) * -self.direction,
+                (encoders[1] - self.ref[1]) * self.direction)
+
     def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
         odo, cfg = m.odometry, m.config
-        d_left = (odo.encoders[0] - self.ref[0]) * -self.direction
-        d_right = (odo.encoders[1] - self.ref[1]) * self.direction
+        d_left, d_right = self._wheel_progress(m)
         progress = (d_left + d_right) / 2
         remaining_rad = self.remaining_rad(progress, odo.t)
         g = cfg.geometry
@@ -336,6 +341,15 @@ class Celebration(Spin):
             self._begin(m, -1, self.target_counts, m.config.celebration_pwm)
             pwm = super().drive(m, readings, dt)
         return pwm
+
+    def held(self, m: Motion) -> bool:
+        """A wall holds the mouse (it stopped off the centre of the open goal, where no
+        wall centres it): spinning out, it stops there and spins back as far, the way
+        it came; True. Spinning back already, False: it is wedged."""
+        if self.back:
+            return False
+        self.target_counts = sum(self._wheel_progress(m)) / 2
+        return True
 
     def finish(self, m: Motion) -> None:
         pass  # not timed as a turn; back on the heading it started on

@@ -513,6 +513,75 @@ def test_wedged_in_a_turn_the_mouse_backs_off_and_decides_again():
     assert len(cells) - 1 == maze.shortest_path_length()
 
 
+class HeldSpinningMouse(KinematicMouse):
+    """The kinematic mouse that a wall holds once it has spun ``held_at_rad``
+    anticlockwise of the heading it started on (a corner off the centre of the open
+    goal meets a wall): held still, the wheels stalled, while it spins on that way;
+    free to spin back. From ``held_back_at_rad`` on the way back it is held that way
+    too (wedged)."""
+
+    def __init__(self, maze, held_at_rad, held_back_at_rad=None):
+        super().__init__(maze)
+        self.start_yaw, self.held_at, self.held_back_at = self.yaw, held_at_rad, held_back_at_rad
+        self.blocked_s, self.most_rad, self.held_from_s = 0.0, 0.0, None
+
+    def step(self, command):
+        before = (self.x, self.y, self.yaw, list(self.angle))
+        readings = super().step(command)
+        turned, was = self.yaw - self.start_yaw, before[2] - self.start_yaw
+        self.most_rad = max(self.most_rad, turned)
+        back_held = (self.held_back_at is not None and self.most_rad >= self.held_at
+                     and turned < was and turned < self.held_back_at)
+        if (turned > was and turned > self.held_at) or back_held:
+            self.x, self.y, self.yaw, self.angle = before
+            self.w = [0.0, 0.0]
+            self.blocked_s += self.dt
+            self.held_from_s = self.held_from_s or self.t
+            readings = self.readings()
+        return readings
+
+
+def celebrate_held(mouse, seconds=5.0):
+    """The firmware of a one-cell goal maze through its celebration on ``mouse``."""
+    firmware = firmware_for(mouse.maze, celebration_s=seconds)
+    readings = mouse.readings()
+    while mouse.t < 3 * seconds:
+        command = firmware.loop(readings)
+        if mouse.t > 0.1 and firmware.phase != CELEBRATE:
+            break
+        readings = mouse.step(command)
+    return firmware
+
+
+GOAL_CELL_MAZE = Maze.from_cell_walls(1, 1, lambda c, d: True, goals=((0, 0),))
+
+
+def test_a_celebration_held_by_a_wall_spins_back_the_way_it_came():
+    """Off the centre of the open goal, a corner of the spinning mouse meets a wall. It
+    does not grind there for the rest of the celebration: the stall watch sees the
+    wheels held, the spin stops and goes back as far, and the mouse leaves on the
+    heading it came in on."""
+    held_at = math.radians(200.0)
+    mouse = HeldSpinningMouse(GOAL_CELL_MAZE, held_at)
+    firmware = celebrate_held(mouse)
+    assert firmware.phase != CELEBRATE and firmware.turn_stalls == 1
+    assert mouse.most_rad == pytest.approx(held_at, abs=math.radians(5))
+    assert 0.5 * STALL_S < mouse.blocked_s < 2 * STALL_S  # it does not push on
+    assert abs(math.degrees(mouse.yaw - mouse.start_yaw)) < 2.0
+    # as long back as out, a stall watch's time between: not the whole 5 s
+    assert mouse.t < 2 * mouse.held_from_s + 2 * STALL_S < 5.0
+
+
+def test_a_celebration_wedged_both_ways_is_a_turn_given_up():
+    """Held spinning back too, the mouse is wedged: as for any turn that cannot go on,
+    it backs off and decides again (here: faces the start heading and the search
+    goes on), rather than pushing until the time limit."""
+    mouse = HeldSpinningMouse(GOAL_CELL_MAZE, math.radians(200.0), math.radians(120.0))
+    firmware = celebrate_held(mouse)
+    assert firmware.phase != CELEBRATE and firmware.turn_stalls == 2
+    assert mouse.blocked_s < 2 * 2 * STALL_S
+
+
 def test_blocked_by_a_wall_it_cannot_see_the_mouse_backs_off_and_goes_on():
     """With its front sensor dead, the mouse believes every wall ahead open and drives
     into it: each time the stall watchdog believes the wall, backs off to the centre and
