@@ -267,6 +267,11 @@ class Simulator:
         self.maze = maze
         self.model = model = world.model
         model.opt.timestep = config.physics_period_s
+        # MuJoCo's sleeping leaves the world body's geoms (the maze: over 2,000 walls,
+        # posts and floor panels in a 32x32 maze built to tolerances) out of each
+        # step's kinematics; the mouse is never put to sleep, so its physics is the same.
+        model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        model.tree_sleep_policy[:] = int(mujoco.mjtSleepPolicy.mjSLEEP_NEVER)
         self.scale: MazeScale = world.scale
         self.data = mujoco.MjData(model)
         self._rng = np.random.default_rng(seed)

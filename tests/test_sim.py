@@ -157,6 +157,34 @@ def test_same_seed_is_bit_for_bit():
     assert trace(4) != trace(5)
 
 
+def test_the_maze_left_out_of_the_steps_kinematics_changes_nothing():
+    """The simulator turns MuJoCo's sleeping on so that the maze's static geoms (walls,
+    posts and floor panels, each its own geom in a maze built to tolerances) are left
+    out of each step's kinematics; the mouse itself never sleeps. Driving, at rest
+    for a while (when a body would fall asleep) and off again, into a wall: the same
+    run, bit for bit, as with sleeping off."""
+    from mousesim.runner import load_config
+
+    config = load_config(None, "contest").sim
+    maze = mazegen.generate(6)
+
+    def trace(sleeping):
+        sim = Simulator(maze, config, seed=3)
+        assert bool(sim.model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP)
+        if not sleeping:
+            sim.model.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+        out = []
+        for pwm, seconds in ((70, 1.0), (0, 1.5), (90, 1.5)):
+            for _ in range(round(seconds / sim.config.control_period_s)):
+                r = sim.step(Command(pwm_left=pwm, pwm_right=pwm))
+                out.append((r.tof_mm, r.encoders, sim.data.qpos.tobytes()))
+        return out, sim.touches
+
+    with_sleep, touches = trace(True)
+    assert touches >= 1  # it drove into a wall: contacts with the maze's geoms count
+    assert (with_sleep, touches) == trace(False)
+
+
 def test_button():
     sim = Simulator(open_maze(2, 2))
     assert not sim.readings().button
