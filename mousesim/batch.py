@@ -75,6 +75,18 @@ SIGNAL_POLL_S = 0.2
 handled within this."""
 
 
+class WorkerLost(RuntimeError):
+    """A worker process ended in the middle of the batch (killed: the kernel's
+    out-of-memory killer, a signal to that process alone). The pool would start
+    another and wait for ever for the mission the lost one was running; the batch
+    stops instead, with the reports it has."""
+
+    def __init__(self, exitcode: int, reports: list[dict]):
+        how = f"by signal {-exitcode}" if exitcode < 0 else f"with status {exitcode}"
+        super().__init__(f"a worker process ended {how} in the middle of a mission")
+        self.reports = reports
+
+
 def _exit_on_sigterm(signum, frame) -> None:
     """A worker's SIGTERM (the parent ending the pool, or a signal to the whole process
     group): exit by an exception, so that a lock of the pool's queues held at that
@@ -108,14 +120,19 @@ def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: i
                 progress(reports[-1])
         return reports
     pool = multiprocessing.Pool(jobs, initializer=_worker_init)
+    workers = list(pool._pool)  # the pool's own list: it drops a worker that ended
     try:
         results = pool.imap(run_one, work)
         for _ in work:
-            report = _next_result(results)
+            report = _next_result(results, workers)
             reports.append(report)
             if progress:
                 progress(report)
         pool.close()
+    except WorkerLost as lost:
+        lost.reports = reports
+        pool.terminate()
+        raise
     except BaseException:
         pool.terminate()  # an interrupt: the runs under way are dropped, not waited for
         raise
@@ -124,16 +141,19 @@ def run_batch(files: list[Path], config: MissionConfig | None = None, *, seed: i
     return reports
 
 
-def _next_result(results) -> dict:
+def _next_result(results, workers: list) -> dict:
     """The next report from the pool, waited for in short steps. A signal to the whole
     process group may be taken by one of the pool's threads rather than the main one:
     its handler runs when the main thread next runs Python, which, blocked for a result
-    from workers that the same signal killed, would be never."""
+    from workers that the same signal killed, would be never. Between the steps, a
+    worker that has ended (none does before the pool is closed) is :class:`WorkerLost`."""
     while True:
         try:
             return results.next(timeout=SIGNAL_POLL_S)
         except multiprocessing.TimeoutError:
-            continue
+            ended = next((w for w in workers if w.exitcode is not None), None)
+            if ended is not None:
+                raise WorkerLost(ended.exitcode, []) from None
 
 
 def _with_content(job: Job) -> Job:

@@ -370,13 +370,15 @@ def cmd_batch(args) -> int:
         bar.set_postfix_str(f"{sum(not r['success'] for r in done)} failed", refresh=False)
         bar.update(1)
 
-    interrupted = None
+    interrupted = lost = None
     try:
         signals.go_live()
         batch.run_batch(files, config, seed=args.seed, strategy=args.strategy,
                         jobs=args.jobs, progress=progress, scheduler=args.scheduler)
     except KeyboardInterrupt as stop:
         interrupted = stop  # keep the runs that finished
+    except batch.WorkerLost as error:
+        lost = error  # as well
     finally:
         signals.stopping()
         bar.close()
@@ -392,6 +394,10 @@ def cmd_batch(args) -> int:
     if interrupted:
         print(f"mousesim: interrupted: {len(done)} of {len(files)} mazes run", file=sys.stderr)
         return signals.exit_status(interrupted)
+    if lost:
+        print(f"mousesim: batch stopped: {lost}; {len(done)} of {len(files)} mazes run",
+              file=sys.stderr)
+        return 1
     return 0 if all(r["success"] for r in done) else 1
 
 

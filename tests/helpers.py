@@ -27,3 +27,25 @@ def encoder_distance(sim, readings) -> float:
     """Distance (m) the encoders say the axle midpoint moved, straight-line driving."""
     counts = (readings.encoders[0] + readings.encoders[1]) / 2
     return counts / sim.counts_per_wheel_rev * 2 * math.pi * sim.wheel_radius
+
+
+def worker_processes(pid: int) -> list[int]:
+    """The process ids of ``pid``'s children but multiprocessing's resource tracker
+    (which runs no missions), from Linux's /proc; skips the test without it."""
+    import pytest
+
+    path = f"/proc/{pid}/task/{pid}/children"
+    try:
+        with open(path) as f:
+            children = [int(c) for c in f.read().split()]
+    except OSError:
+        pytest.skip(f"no {path} on this system: the workers cannot be found")
+    found = []
+    for child in children:
+        try:
+            with open(f"/proc/{child}/cmdline", "rb") as f:
+                if b"resource_tracker" not in f.read():
+                    found.append(child)
+        except OSError:
+            pass  # ended meanwhile
+    return found

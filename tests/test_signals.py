@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers import worker_processes
 
 from mousesim import mazegen
 from mousesim.maze import save
@@ -104,6 +105,29 @@ def _maze_folder(tmp_path, count=BATCH_MAZES) -> Path:
     for seed in range(count):
         save(mazegen.generate(seed, 16, 16), folder / f"g{seed}.txt")
     return folder
+
+
+def test_a_batch_whose_worker_is_killed_stops_with_the_runs_it_finished(tmp_path):
+    """One of two workers killed (as the kernel's out-of-memory killer would): the
+    pool would start another and wait for ever for the lost mission's report. The
+    batch stops, says why, and writes the runs that finished."""
+    folder = _maze_folder(tmp_path)
+    out = tmp_path / "batch.json"
+    proc = _start(tmp_path, "batch", folder, "--jobs", 2, "--json", out)
+    deadline = time.time() + STARTUP_WAIT_S
+    while time.time() < deadline and len(worker_processes(proc.pid)) < 2:
+        time.sleep(0.1)
+    time.sleep(3.0)  # the workers are some missions in
+    os.kill(worker_processes(proc.pid)[0], signal.SIGKILL)
+    killed = time.time()
+    _, stderr = proc.communicate(timeout=120)
+    assert time.time() - killed < 10.0
+    assert proc.returncode == 1, stderr
+    assert "Traceback" not in stderr
+    assert "a worker process ended by signal 9" in stderr, stderr
+    assert f"of {BATCH_MAZES} mazes run" in stderr
+    written = json.loads(out.read_text())
+    assert written["summary"]["runs"] == len(written["runs"]) < BATCH_MAZES
 
 
 @pytest.mark.parametrize("signum, status, to_group", [

@@ -12,6 +12,7 @@ import time
 
 import optuna
 import pytest
+from helpers import worker_processes
 
 from mousesim import cli, mazegen
 from mousesim import maze as mazes
@@ -328,36 +329,14 @@ def test_a_stopped_study_on_two_processes_ends_cleanly_and_resumes(tmp_path):
     assert sum(t.state in finished for t in _trials(journal)) >= 8 and out.exists()
 
 
-def _children(pid):
-    """The process ids of ``pid``'s children (Linux's /proc)."""
-    path = f"/proc/{pid}/task/{pid}/children"
-    try:
-        with open(path) as f:
-            return [int(c) for c in f.read().split()]
-    except OSError:
-        pytest.skip(f"no {path} on this system: the workers cannot be found")
-
-
 def test_a_worker_killed_mid_study_leaves_the_other_to_finish_it(tmp_path):
     """One of two workers killed (as the kernel's out-of-memory killer would): the other
     runs the study to its trials, and the command ends, the best written."""
     proc, _, journal, out = _two_worker_study(tmp_path)
 
-    def workers():
-        # the parent's children but the resource tracker (which runs no trials)
-        found = []
-        for pid in _children(proc.pid):
-            try:
-                with open(f"/proc/{pid}/cmdline", "rb") as f:
-                    if b"resource_tracker" not in f.read():
-                        found.append(pid)
-            except OSError:
-                pass
-        return found
-
     def started():
         try:
-            return (len(workers()) == 2 and journal.exists()
+            return (len(worker_processes(proc.pid)) == 2 and journal.exists()
                     and any(t.state.is_finished() for t in _trials(journal)))
         except KeyError:
             return False
@@ -366,7 +345,7 @@ def test_a_worker_killed_mid_study_leaves_the_other_to_finish_it(tmp_path):
     while time.time() < deadline and not started():
         time.sleep(0.3)
     assert started()
-    os.kill(workers()[0], signal.SIGKILL)
+    os.kill(worker_processes(proc.pid)[0], signal.SIGKILL)
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
     finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
