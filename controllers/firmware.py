@@ -367,8 +367,8 @@ class MouseFirmware:
         past the centre. In a turn (its nose or a corner wedged against a wall it cut
         too close, or turned into): the turn is given up. Either way it backs off,
         towards the centre, and decides again. A celebration held spins back the way
-        it came (held that way too, it is a turn given up). In the speedrun it has crashed: the motors stop, and the run ends,
-        reported, rather than pushing on."""
+        it came (held that way too, it is a turn given up). In the speedrun it has
+        crashed: the motors stop, and the run ends, reported, rather than pushing on."""
         move, odo = self.motion.current, self.odometry
         # a straight drives with both motors forward, a turn with either one
         drive = min(left, right) if move.__class__ is Straight else max(abs(left), abs(right))
