@@ -455,13 +455,23 @@ class MouseFirmware:
 
         The mark is set from the last ranging and where the mouse was when it was
         taken, so that a ranging from just before the wall became known (a half-size
-        cell leaves little room after the sense point) still counts."""
-        odo = self.odometry
+        cell leaves little room after the sense point) still counts.
+
+        A ranging taken where the stop as placed puts the wall nearer than the part's
+        reliable range does not move the stop on: there the part reads long as often
+        as short (ideal world with twice the noise: hk90's stop, reached and 1 mm off,
+        was moved 18 mm on by one such ranging, into the wall)."""
+        odo, sensing = self.odometry, self.sensing
         if straight.front_ranging is None or self.walls.wall(odo.cell, odo.heading) is not True:
             return
         front, travelled_then = straight.front_ranging
-        self.motion.place_end(
-            travelled_then + (front - self.sensing.front_at_centre_mm) / MM_PER_M)
+        end_m = travelled_then + (front - sensing.front_at_centre_mm) / MM_PER_M
+        stop_m = straight.stop_m
+        if stop_m is not None and end_m > stop_m:
+            expected_mm = sensing.front_at_centre_mm + (stop_m - travelled_then) * MM_PER_M
+            if expected_mm <= sensing.front_window_mm[0]:
+                return
+        self.motion.place_end(end_m)
 
     def _log_walls(self, readings: Readings, at_centre: bool,
                    sense_m: float | None = None, revisit: bool = False) -> None:

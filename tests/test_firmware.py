@@ -741,6 +741,31 @@ def test_a_wall_read_before_a_smooth_turn_begins_calls_the_turn_off():
     assert furthest_east < 0.5 * CELL + 0.01  # on the centre line, not into the turn
 
 
+def test_a_long_front_reading_at_the_stop_does_not_drive_the_mouse_on():
+    """Two cells north to the goal, its far wall known. Within 8 mm of its stop the
+    front part reads 25 mm long, as it may below its reliable range, where it scatters
+    both ways. A ranging taken where the stop as placed puts the wall nearer than the
+    reliable range does not move the stop on: the mouse stops within 10 mm of the
+    goal's centre (it drove on 26 mm past it when the long readings moved the stop)."""
+    from mousesim.maze import NORTH, SOUTH
+
+    def walls(c, d):
+        return (c, d) not in (((0, 0), NORTH), ((0, 1), SOUTH))
+    maze = Maze.from_cell_walls(1, 2, walls, start=(0, 0), goals=((0, 1),))
+    centre_y = 1.5 * CELL
+    for long_mm in (0, 25):
+        firmware = firmware_for(maze)
+        mouse = KinematicMouse(maze)
+        readings, furthest = mouse.readings(), 0.0
+        while firmware.telemetry().phase != CELEBRATE and mouse.t < 20:
+            readings = mouse.step(firmware.loop(readings))
+            if mouse.y > centre_y - 0.008 and readings.tof_mm["front"] < 8190:
+                readings.tof_mm["front"] += long_mm
+            furthest = max(furthest, mouse.y)
+        assert firmware.telemetry().phase == CELEBRATE
+        assert furthest < centre_y + 0.010, (long_mm, furthest - centre_y)
+
+
 def test_the_front_ranging_of_a_known_wall_ahead_takes_an_along_error_out():
     """A corridor of four cells. Back at rest in the goal, the mouse is moved 45 mm on
     (as a turn may leave it, unknown to its odometry). Driving home, the front sensor
