@@ -127,6 +127,11 @@ WALL_HEADING_GAIN = 0.5
 """The share of the heading error a side wall's slope shows that one cell's stretch of
 wall takes out (the rest is left to the next: one stretch's fit is a degree or so
 uncertain)."""
+WALL_HEADING_PRIOR_RAD = math.radians(2.0)
+"""How far off the encoder heading typically is when a wall's slope is fitted: a fit
+as uncertain as this takes half of WALL_HEADING_GAIN's share, a surer one nearly all of
+it (a one-sigma uncertainty of the fit against this one's, as a Kalman gain weighs
+them)."""
 WALL_HEADING_LIMIT_RAD = math.radians(6.0)
 """A slope that puts the heading further than this from the encoders' is not of this
 wall's straight edge; drift between walls is a few degrees."""

@@ -24,6 +24,7 @@ from .config import (
     WALL_HEADING_MAX_RESIDUAL_MM,
     WALL_HEADING_MIN_RANGINGS,
     WALL_HEADING_MIN_SPAN_CELLS,
+    WALL_HEADING_PRIOR_RAD,
 )
 from .sensing import LEFT, RIGHT
 
@@ -83,4 +84,9 @@ class WallHeading:
         error = seen - believed
         if abs(error) > WALL_HEADING_LIMIT_RAD:
             return 0.0  # beyond what drift does between walls: not this wall's edge
-        return WALL_HEADING_GAIN * error
+        # the slope's standard error from the scatter about the line: a short stretch
+        # of noisy rangings (a half-size cell, a part noisier than its datasheet) is
+        # degrees uncertain, and takes little of what it shows
+        slope_sd = residual * math.sqrt(n / (n - 2) / sxx)
+        weight = WALL_HEADING_PRIOR_RAD**2 / (WALL_HEADING_PRIOR_RAD**2 + slope_sd**2)
+        return WALL_HEADING_GAIN * weight * error

@@ -4,6 +4,7 @@ driven, checked against the geometry of a mouse driving askew along a straight w
 import math
 import random
 
+import numpy as np
 import pytest
 
 from controllers.config import (
@@ -20,16 +21,18 @@ NOMINAL_MM = 56.0
 
 def drive_past(heading: WallHeading, side: int, true_rad: float, believed_rad: float,
                noise_mm: float = 0.0, rangings: int = 10, span_m: float = 0.12,
-               seed: int = 0) -> float:
+               seed: int = 0, taken: list | None = None) -> float:
     """Rangings of one cell's wall by a mouse ``true_rad`` anticlockwise of it, every
-    ``span_m / rangings``; then the posts: the correction the stretch gives."""
+    ``span_m / rangings`` (appended to ``taken``: metres along, mm); then the posts:
+    the correction the stretch gives."""
     rng = random.Random(seed)
     sign = -1 if side == LEFT else 1  # facing left of the wall, the left reading falls
     for i in range(rangings):
         along = i * span_m / (rangings - 1)
-        reading = NOMINAL_MM + sign * along * math.sin(true_rad) * 1000
-        assert heading.ranged(side, reading + rng.gauss(0, noise_mm), along,
-                              believed_rad) == 0.0
+        reading = NOMINAL_MM + sign * along * math.sin(true_rad) * 1000 + rng.gauss(0, noise_mm)
+        if taken is not None:
+            taken.append((along, reading))
+        assert heading.ranged(side, reading, along, believed_rad) == 0.0
     return heading.ranged(side, None, span_m, believed_rad)
 
 
@@ -45,14 +48,45 @@ def test_a_straight_wall_shows_how_far_the_believed_heading_is_off(side, true_de
 
 def test_with_the_parts_noise_the_correction_is_within_a_degree_on_average():
     # the side part's 1.5 mm: over a 0.12 m stretch of ten rangings the slope's
-    # standard error is 1.5 / (120 * sqrt(10 / 12)) rad, about 0.8 degrees
+    # standard error is 1.5 / (120 * sqrt(10 / 12)) rad, about 0.8 degrees; a fit that
+    # sure takes out WALL_HEADING_PRIOR_RAD^2 / (prior^2 + 0.8^2), about 0.86, of the
+    # gain's share
     true, believed = math.radians(3.0), 0.0
-    errors = [drive_past(WallHeading(CELL_M), LEFT, true, believed, noise_mm=1.5, seed=s)
-              / WALL_HEADING_GAIN - (true - believed) for s in range(200)]
-    mean = sum(errors) / len(errors)
-    sd = math.sqrt(sum((e - mean) ** 2 for e in errors) / len(errors))
-    assert abs(mean) < math.radians(0.15)
-    assert math.radians(0.5) < sd < math.radians(1.1)
+    shares = [drive_past(WallHeading(CELL_M), LEFT, true, believed, noise_mm=1.5, seed=s)
+              / WALL_HEADING_GAIN / (true - believed) for s in range(200)]
+    mean = sum(shares) / len(shares)
+    sd = math.sqrt(sum((e - mean) ** 2 for e in shares) / len(shares))
+    assert 0.75 < mean < 0.95
+    assert 0.5 / 3 < sd < 1.1 / 3  # the fit's 0.8 degrees, shrunk, of the 3 degrees
+
+
+def test_an_unsure_fit_takes_out_less_and_leaves_the_heading_nearer():
+    """A half-size cell's stretch (six rangings over 50 mm) at twice the part's noise:
+    the slope is over three degrees uncertain, and taking half of what it shows, as a
+    sure fit does, would leave the heading further off than it was. Weighed by its
+    scatter, the fit takes out little, and the heading ends nearer the truth than with
+    the plain least-squares slope (computed here with numpy)."""
+    true, believed, span = math.radians(2.0), 0.0, 0.05
+    after_weighed, after_plain, shares = [], [], []
+    for seed in range(300):
+        taken = []
+        correction = drive_past(WallHeading(CELL_M / 2), LEFT, true, believed, noise_mm=3.0,
+                                rangings=6, span_m=span, seed=seed, taken=taken)
+        slope = np.polyfit([a for a, _ in taken], [r / 1000 for _, r in taken], 1)[0]
+        seen = -math.asin(slope)  # the left reading falls facing left of the wall
+        if abs(seen - believed) > WALL_HEADING_LIMIT_RAD or abs(correction) == 0.0:
+            continue  # said nothing either way
+        after_weighed.append(true - (believed + correction))
+        after_plain.append(true - (believed + WALL_HEADING_GAIN * (seen - believed)))
+        shares.append(correction / WALL_HEADING_GAIN / (true - believed))
+
+    def rms(values):
+        return math.sqrt(sum(v * v for v in values) / len(values))
+
+    assert len(shares) > 100
+    assert sum(shares) / len(shares) < 0.5
+    assert rms(after_weighed) < 0.9 * rms(after_plain)
+    assert rms(after_weighed) < true  # and nearer than before the fit
 
 
 def test_too_few_rangings_a_short_stretch_or_no_straight_edge_say_nothing():
