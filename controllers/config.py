@@ -34,6 +34,10 @@ wall too far away to place a stop on."""
 FRONT_WINDOW_MARGIN_MM = 10
 """Front readings trusted to place a stop start this far beyond the cell-centre
 distance: closer means the mouse is already past the centre, on a scattered beam."""
+FRONT_MARK_RANGINGS = 3
+"""A stop or a turn before a known wall is placed at the median of the marks of this
+many of the straight's last trusted front rangings: one ranging's noise (4 mm at 130 mm
+with twice the datasheet's) or a crosstalk ranging does not place it alone."""
 CENTRED_CELLS = 0.02
 """Between two walls and within this (in cells) of the centre line, the mouse is taken
 to face the corridor on average, and the encoder heading is nudged towards it."""

@@ -25,6 +25,7 @@ only where the readings arrive. docs/firmware.md shows the layers.
 from __future__ import annotations
 
 import math
+import statistics
 
 from .config import (
     ALONG_RESYNC_DEADBAND_CELLS,
@@ -35,6 +36,7 @@ from .config import (
     CHECK_MIN_PERIODS,
     DOUBTFUL_PERIODS,
     FIRST_PERIOD_S,
+    FRONT_MARK_RANGINGS,
     MM_PER_M,
     SIDE_WALL_SHARE,
     STALL_COUNTS,
@@ -218,8 +220,10 @@ class MouseFirmware:
         straight, odo = self.motion.current, self.odometry
         travelled = odo.travelled(straight.ref)
         front = self.sensing.trusted_front(readings)
-        if front is not None:
-            straight.front_ranging = (front, travelled)
+        if front is not None:  # taken over the window since the last fresh ranging
+            window_start = straight.last_front_m
+            straight.front_rangings.append(
+                (front, travelled if window_start is None else (window_start + travelled) / 2))
         self._resync_along(readings, straight, travelled)
         if self.state == DRIVE and self.phase != RACE and straight.turn_m is None:
             self._wall_ahead_check(readings, straight, travelled)
@@ -453,22 +457,26 @@ class MouseFirmware:
         """Stopping, or turning, before a known front wall: trust the front ToF while it
         is in range.
 
-        The mark is set from the last ranging and where the mouse was when it was
-        taken, so that a ranging from just before the wall became known (a half-size
-        cell leaves little room after the sense point) still counts.
+        Each ranging gives a mark from its reading and where the mouse was while it was
+        taken (the middle of the part's ranging window, as the part averages over it),
+        so that a ranging from just before the wall became known (a half-size cell
+        leaves little room after the sense point) still counts. The end is placed at
+        the median of the last FRONT_MARK_RANGINGS marks: one ranging's noise, or a
+        crosstalk ranging, does not move it alone.
 
         A ranging taken where the stop as placed puts the wall nearer than the part's
         reliable range does not move the stop on: there the part reads long as often
         as short (ideal world with twice the noise: hk90's stop, reached and 1 mm off,
         was moved 18 mm on by one such ranging, into the wall)."""
         odo, sensing = self.odometry, self.sensing
-        if straight.front_ranging is None or self.walls.wall(odo.cell, odo.heading) is not True:
+        if not straight.front_rangings or self.walls.wall(odo.cell, odo.heading) is not True:
             return
-        front, travelled_then = straight.front_ranging
-        end_m = travelled_then + (front - sensing.front_at_centre_mm) / MM_PER_M
-        stop_m = straight.stop_m
+        recent = straight.front_rangings[-FRONT_MARK_RANGINGS:]
+        end_m = statistics.median(ranged_m + (front - sensing.front_at_centre_mm) / MM_PER_M
+                                  for front, ranged_m in recent)
+        stop_m, ranged_m = straight.stop_m, recent[-1][1]
         if stop_m is not None and end_m > stop_m:
-            expected_mm = sensing.front_at_centre_mm + (stop_m - travelled_then) * MM_PER_M
+            expected_mm = sensing.front_at_centre_mm + (stop_m - ranged_m) * MM_PER_M
             if expected_mm <= sensing.front_window_mm[0]:
                 return
         self.motion.place_end(end_m)

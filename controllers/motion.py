@@ -99,9 +99,10 @@ class Straight:
     """Where the smooth turn after it takes over, from its start."""
     next_sense_m: float = 0.0
     """Distance at which the next cell boundary (plus the sense offset) is crossed."""
-    front_ranging: tuple[int, float] | None = None
-    """The last fresh front reading (mm) on this straight in the range trusted to place
-    its end, and the distance travelled when it was taken."""
+    front_rangings: list[tuple[int, float]] = field(default_factory=list)
+    """The fresh front readings (mm) on this straight in the range trusted to place its
+    end, each with the distance travelled at the middle of its ranging window (the
+    part averages over it)."""
     last_front_m: float | None = None
     """The distance travelled at the last fresh front ranging: where the part's next
     ranging window began."""

@@ -13,6 +13,7 @@ CELL, WALL = 0.18, 0.012
 WHEEL_R, TRACK, COUNTS_PER_REV = 0.016, 0.074, 240
 FRONT_X, SIDE_X, SIDE_Y = 0.060, 0.034, 0.028
 PWM_PER_RAD_S, DEAD_BAND, LAG_S = 2.6, 22, 0.04
+OUT_OF_RANGE = (8190, 255)
 
 
 class KinematicMouse:
@@ -30,6 +31,8 @@ class KinematicMouse:
         self.boxes = self._boxes()
         self._tof = {}
         self._next_tof = 0.0
+        self._window_start_mm = {}
+        """Each sensor's distance when its ranging window began (the last ranging)."""
 
     def _boxes(self):
         boxes = []
@@ -84,11 +87,17 @@ class KinematicMouse:
     def readings(self):
         if self.t >= self._next_tof:
             self._next_tof = self.t + 0.025
-            self._tof = {
+            now = {
                 "front": self._sensor(FRONT_X, 0, 0, 2.0, 8190),
                 "left": self._sensor(SIDE_X, SIDE_Y, math.pi / 2, 0.2, 255),
                 "right": self._sensor(SIDE_X, -SIDE_Y, -math.pi / 2, 0.2, 255),
             }
+            # as the parts do, each reading averages over its ranging window: the
+            # distance at the window's middle, between its start's and its end's
+            self._tof = {name: round((self._window_start_mm.get(name, mm) + mm) / 2)
+                         if mm not in OUT_OF_RANGE and self._window_start_mm.get(name)
+                         not in OUT_OF_RANGE else mm for name, mm in now.items()}
+            self._window_start_mm = now
         counts = tuple(math.floor(a * COUNTS_PER_REV / (2 * math.pi)) for a in self.angle)
         return Readings(t_ms=round(self.t * 1000), tof_mm=dict(self._tof), encoders=counts,
                         button=self.t < self.button_until)

@@ -25,7 +25,7 @@ from controllers.firmware import (
     MouseFirmware,
 )
 from controllers.hal import Command, Readings
-from controllers.motion import Straight
+from controllers.motion import SmoothTurn, Straight
 from controllers.wallmap import step
 from mousesim import mazegen
 from mousesim.maze import Maze
@@ -303,6 +303,37 @@ def test_a_stop_before_a_known_front_wall_is_placed_by_the_front_sensor(radius_e
         if firmware.telemetry().state == ROTATE and mouse.cell == (0, 1):
             stopped_at = mouse.y
     assert stopped_at == pytest.approx(1.5 * 0.18, abs=0.002)
+
+
+@pytest.mark.parametrize("short_mm", [0, 25])
+def test_a_smooth_turn_before_a_known_wall_starts_where_the_front_rangings_put_it(short_mm):
+    """Two cells north, then a wall and a smooth turn east. The rangings average over
+    their window (the kinematic mouse's do, as the parts'): taken as of the window's
+    middle, they start the turn within 2 mm of a turn's size before the cell's centre.
+    One ranging read ``short_mm`` short (crosstalk) once the wall ahead is known, just
+    before the turn: the median of the last rangings' marks does not follow it (the
+    last ranging alone started the turn 7 mm early, and 4 mm late without it)."""
+    from mousesim.maze import EAST, NORTH, SOUTH, WEST
+
+    def walls(c, d):
+        return (c, d) not in {((0, 0), NORTH), ((0, 1), SOUTH), ((0, 1), EAST), ((1, 1), WEST)}
+    maze = Maze.from_cell_walls(2, 2, walls, start=(0, 0), goals=((1, 1),))
+    config = FirmwareConfig(geometry=geometry(maze))
+    firmware, mouse = MouseFirmware(config), KinematicMouse(maze)
+    readings, last_front, misread, turn_starts_y = mouse.readings(), None, False, None
+    while mouse.t < 10 and turn_starts_y is None:
+        readings = mouse.step(firmware.loop(readings))
+        move, odo = firmware.motion.current, firmware.odometry
+        fresh, last_front = readings.tof_mm["front"] != last_front, readings.tof_mm["front"]
+        if (short_mm and not misread and fresh and isinstance(move, Straight)
+                and move.turn_m is not None and firmware.walls.wall(odo.cell, odo.heading)):
+            readings.tof_mm["front"] -= short_mm
+            misread = True
+        if isinstance(move, SmoothTurn):
+            turn_starts_y = mouse.y
+    assert misread == bool(short_mm)
+    expected_y = 1.5 * CELL - config.search_turn_radius_cells * CELL
+    assert turn_starts_y == pytest.approx(expected_y, abs=0.002)
 
 
 def test_each_telemetry_field_is_the_state_it_names():
