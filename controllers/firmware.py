@@ -37,6 +37,7 @@ from .config import (
     DOUBTFUL_PERIODS,
     FIRST_PERIOD_S,
     FRONT_MARK_RANGINGS,
+    FRONT_MARK_SPAN_CELLS,
     MM_PER_M,
     SIDE_WALL_SHARE,
     STALL_COUNTS,
@@ -461,8 +462,9 @@ class MouseFirmware:
         taken (the middle of the part's ranging window, as the part averages over it),
         so that a ranging from just before the wall became known (a half-size cell
         leaves little room after the sense point) still counts. The end is placed at
-        the median of the last FRONT_MARK_RANGINGS marks: one ranging's noise, or a
-        crosstalk ranging, does not move it alone.
+        the median of the last FRONT_MARK_RANGINGS marks, of rangings taken within
+        FRONT_MARK_SPAN_CELLS of the last: one ranging's noise, or a crosstalk ranging,
+        does not move it alone, and one taken a cell before does not move it at all.
 
         A ranging taken where the stop as placed puts the wall nearer than the part's
         reliable range does not move the stop on: there the part reads long as often
@@ -471,7 +473,10 @@ class MouseFirmware:
         odo, sensing = self.odometry, self.sensing
         if not straight.front_rangings or self.walls.wall(odo.cell, odo.heading) is not True:
             return
-        recent = straight.front_rangings[-FRONT_MARK_RANGINGS:]
+        last_m = straight.front_rangings[-1][1]
+        span_m = FRONT_MARK_SPAN_CELLS * self.config.geometry.cell_m
+        recent = [(front, ranged_m) for front, ranged_m
+                  in straight.front_rangings[-FRONT_MARK_RANGINGS:] if last_m - ranged_m <= span_m]
         end_m = statistics.median(ranged_m + (front - sensing.front_at_centre_mm) / MM_PER_M
                                   for front, ranged_m in recent)
         stop_m, ranged_m = straight.stop_m, recent[-1][1]

@@ -797,6 +797,33 @@ def test_a_long_front_reading_at_the_stop_does_not_drive_the_mouse_on():
         assert furthest < centre_y + 0.010, (long_mm, furthest - centre_y)
 
 
+def test_a_front_ranging_taken_a_cell_before_does_not_place_the_stop():
+    """A crosstalk ranging in the trusted window early in a straight, then the first
+    ranging of the wall ahead once it is known (a half-size cell leaves room for one or
+    two before the stop is placed): the stop is placed by the wall's rangings alone,
+    at its reading's distance on. In a median with the early one, the stop was put 66
+    mm behind a half-size mouse, which drove back into the last cell, and its map slid
+    a cell (japan2024hef, contest world, seed 3: 402 wrong walls, NO PATH)."""
+    from mousesim.maze import NORTH
+
+    maze = Maze.from_cell_walls(1, 3, lambda c, d: d != NORTH or c[1] == 2,
+                                start=(0, 0), goals=((0, 2),))
+    firmware = firmware_for(maze)
+    firmware.loop(Readings(t_ms=0, tof_mm={"front": 8190, "left": 56, "right": 56},
+                           encoders=(0, 0)))
+    firmware.walls.set_wall(firmware.odometry.cell, firmware.odometry.heading, True)
+    straight = firmware.motion.current
+    assert isinstance(straight, Straight)
+    front_at_centre_mm = firmware.sensing.front_at_centre_mm
+    straight.stop_m = 0.5
+    straight.front_rangings = [(50, 0.02), (100, 0.30)]  # crosstalk, then the wall
+    firmware._front_correction(straight)
+    assert straight.stop_m == pytest.approx(0.30 + (100 - front_at_centre_mm) / 1000)
+    straight.front_rangings.append((90, 0.31))  # the next: the median of the two
+    firmware._front_correction(straight)
+    assert straight.stop_m == pytest.approx(0.305 + (95 - front_at_centre_mm) / 1000)
+
+
 def test_the_front_ranging_of_a_known_wall_ahead_takes_an_along_error_out():
     """A corridor of four cells. Back at rest in the goal, the mouse is moved 45 mm on
     (as a turn may leave it, unknown to its odometry). Driving home, the front sensor
