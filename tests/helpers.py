@@ -49,3 +49,14 @@ def worker_processes(pid: int) -> list[int]:
         except OSError:
             pass  # ended meanwhile
     return found
+
+
+def default_signals() -> None:
+    """For ``subprocess.Popen(preexec_fn=...)``: the child starts with Ctrl-C and a
+    closed terminal acting as they do in a terminal, whatever this process inherited
+    (a test run in the background or under nohup starts with them ignored, and a
+    program rightly keeps an ignored signal ignored)."""
+    import signal
+
+    for signum in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from conftest import AAMC15
+from helpers import default_signals
 
 from mousesim import maze as mazes
 from mousesim import mazegen
@@ -289,7 +290,8 @@ def test_ctrl_c_ends_the_program_and_keeps_the_report(tmp_path):
         [sys.executable, "-m", "mousesim", "mms", "--maze",
          str(AAMC15), "--json", str(out), "--rrd",
          str(rrd), "--", sys.executable, str(PROGRAMS / "left_wall.py"), "100000"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=default_signals)
     deadline = time.time() + 120
     # the session has started once the recording is being written beside its name
     while time.time() < deadline and not list(tmp_path.glob(".run.rrd.*.tmp")):

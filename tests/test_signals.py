@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers import worker_processes
+from helpers import default_signals, worker_processes
 
 from mousesim import mazegen
 from mousesim.maze import save
@@ -22,6 +22,7 @@ STARTUP_WAIT_S = 120.0
 
 def _start(tmp_path, *args, **popen) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "mousesim", *map(str, args)], cwd=ROOT,
+                            preexec_fn=default_signals,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
 
 
