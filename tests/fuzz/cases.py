@@ -247,7 +247,9 @@ def run_case(case: Case, folder: Path) -> tuple[int | None, list[str]]:
     signal.alarm(HANG_S)
     status = None
     try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        # a relative path drawn as an argument ("--json 32") lands in the case's folder
+        with contextlib.chdir(folder), contextlib.redirect_stdout(out), \
+                contextlib.redirect_stderr(err):
             status = cli.main(argv)
     except Hang:
         problems.append(f"hang: no answer in {HANG_S} s")
