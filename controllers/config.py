@@ -104,6 +104,14 @@ SIDE_WALL_SHARE = 0.25
 side sensor entered the cell (clear of its posts) read one. A lost ranging reads out
 of range, as an opening does, for a whole ranging period: a lower share than half
 keeps one or two lost rangings among three or four from opening a wall."""
+PASS_WALL_SHARE = 0.5
+"""A whole pass of a cell (or the part of one before a stop or a turn) closes a side
+believed open only when at least this share of its control periods saw a wall: its
+first periods may still see the post or the wall of the cell before (the cone's edge,
+the ranging's latency, a heading a few degrees off), while a lost ranging gives no
+votes at all (an opening is confirmed only once it outlasts a ranging period). It
+opens a side believed closed, as on the way in, below SIDE_WALL_SHARE; in between it
+changes nothing."""
 FRONT_WALL_PLAUSIBLE_CELLS = 0.25
 """A front reading of the far wall of the cell entered puts it at most this far (in
 cells) beyond where that wall should be (the odometry, the wall's build, the part's

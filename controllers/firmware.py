@@ -39,6 +39,7 @@ from .config import (
     FRONT_MARK_RANGINGS,
     FRONT_MARK_SPAN_CELLS,
     MM_PER_M,
+    PASS_WALL_SHARE,
     SIDE_WALL_SHARE,
     STALL_COUNTS,
     STALL_S,
@@ -435,10 +436,11 @@ class MouseFirmware:
     def _check_passed_walls(self, ended: bool = False) -> None:
         """A cell passed from end to end, or (``ended``) the straight ended in it, at its
         centre or in a turn: its side walls as the pass saw them correct what was
-        believed (a misread on the way in, or on an earlier visit). A pass cut short
-        still has every period its side sensors spent in the cell clear of the posts,
-        which outnumber the few at the sense point (a post's edge, or the wall of the
-        cell before, lingering in a ranging's window)."""
+        believed (a misread on the way in, or on an earlier visit): a wall on a majority
+        of its periods (PASS_WALL_SHARE), an opening on a share below SIDE_WALL_SHARE, as
+        on the way in. A pass cut short still has every period its side sensors spent
+        in the cell clear of the posts, which outnumber the first few (a post's edge, or
+        the wall of the cell before, lingering in a ranging's window)."""
         passed = self.sensing.passed
         if passed is None or not (passed.done or ended) or self._passing is None:
             return
@@ -447,7 +449,7 @@ class MouseFirmware:
         for side, votes in passed.votes.items():
             seen = votes.decide(SIDE_WALL_SHARE)
             direction = (heading + side) % 4
-            if votes.periods < CHECK_MIN_PERIODS or seen is None:
+            if votes.periods < CHECK_MIN_PERIODS or seen and not votes.decide(PASS_WALL_SHARE):
                 continue
             self._doubtful.pop(wall_key(cell, direction), None)  # a long look: no doubt
             if self.walls.wall(cell, direction) is not seen:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from kinematic import CELL, COUNTS_PER_REV, KinematicMouse, geometry
 
-from controllers.config import STALL_S, FirmwareConfig
+from controllers.config import CHECK_MIN_PERIODS, STALL_S, FirmwareConfig
 from controllers.firmware import (
     CELEBRATE,
     DONE,
@@ -441,6 +441,47 @@ def test_a_side_wall_misread_where_the_mouse_stops_or_turns_is_corrected_there()
     assert len(misread) >= 5 and len(passes_cut_short) >= 5
     assert believed_walls_are_true(t, maze)
     assert firmware.walls_corrected >= len(misread)
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
+def test_a_pass_closes_an_opening_only_on_a_majority_and_opens_a_wall_only_on_few():
+    """Every pass's side votes are rewritten: an opening's first two fifths see a wall
+    (the post or the wall of the cell before, lingering in the cone and the ranging's
+    window: japan2021hef in the contest world, 13 of 43 periods), a wall's pass has a
+    third of its periods lost (only three fifths see it), and one wall is misread as
+    open on the way in. The openings stay open, the misread wall is closed by its
+    pass, and the search ends with the true map."""
+    maze = mazegen.generate(0, 6, 6)
+    cell, west = (1, 3), 3  # driven through northwards, between walls west and east
+    assert maze.vertical[1][3] and maze.vertical[2][3]
+    firmware = firmware_for(maze)
+    log, check = firmware._log_walls, firmware._check_passed_walls
+    misread = []
+
+    def misreading(readings, at_centre, sense_m=None):
+        log(readings, at_centre, sense_m)
+        if firmware.odometry.cell == cell and not misread:
+            firmware.walls.set_wall(cell, west, False)
+            misread.append(cell)
+
+    rewritten = {True: 0, False: 0}
+
+    def lingering(ended=False):
+        passed, passing = firmware.sensing.passed, firmware._passing
+        if passed is not None and passing is not None and (passed.done or ended):
+            for side, votes in passed.votes.items():
+                wall = maze.has_wall(passing[0], (passing[1] + side) % 4)
+                votes.seen = math.ceil((0.6 if wall else 0.4) * votes.periods)
+                rewritten[wall] += votes.periods >= CHECK_MIN_PERIODS
+        check(ended)
+
+    firmware._log_walls, firmware._check_passed_walls = misreading, lingering
+    _, _, cells = fly(maze, firmware)
+    t = firmware.telemetry()
+    assert misread and rewritten[True] >= 5 and rewritten[False] >= 5
+    assert t.phase == DONE, t.message
+    assert firmware.walls.wall(cell, west) is True and firmware.walls_corrected >= 1
+    assert believed_walls_are_true(t, maze)
     assert len(cells) - 1 == maze.shortest_path_length()
 
 
