@@ -99,6 +99,11 @@ a wall there, not of the next cell's far wall a cell further on."""
 WALL_AHEAD_RANGINGS = 2
 """Fresh front rangings in a row that must agree before a wall ahead the map has open
 is believed (one short reading may be crosstalk)."""
+WALL_AHEAD_AGREE_CELLS = 0.15
+"""Two of them agree when they put the wall within this (in cells) of the same place
+along the straight: two rangings of one wall do, well beyond the part's noise, while
+two crosstalk rangings in a row, each anywhere short of the true distance, seldom do
+(13ye in the contest world: 56 mm, then 71 mm a ranging later, of a wall 190 mm on)."""
 SIDE_WALL_SHARE = 0.25
 """A side wall is believed when at least this share of the control periods since the
 side sensor entered the cell (clear of its posts) read one. A lost ranging reads out

@@ -43,6 +43,7 @@ from .config import (
     SIDE_WALL_SHARE,
     STALL_COUNTS,
     STALL_S,
+    WALL_AHEAD_AGREE_CELLS,
     WALL_AHEAD_MARGIN_CELLS,
     WALL_AHEAD_RANGINGS,
     WHEEL_HELD_MIN_COUNTS,
@@ -102,7 +103,10 @@ class MouseFirmware:
         self._passing: tuple[tuple[int, int], int] | None = None
         """The cell being passed and the heading: its side walls are checked."""
         self._walls_ahead = 0
-        """Fresh front rangings in a row that put a wall at the end of this cell."""
+        """Fresh front rangings in a row that put a wall at the end of this cell, at one
+        place (WALL_AHEAD_AGREE_CELLS)."""
+        self._wall_ahead_m = 0.0
+        """Where along its straight the last of them put the wall."""
         self.walls_corrected = 0
         """Side walls a whole pass found otherwise than believed."""
         self.stalls = 0
@@ -269,18 +273,24 @@ class MouseFirmware:
     def _wall_ahead_check(self, readings: Readings, straight: Straight,
                           travelled: float) -> None:
         """The front sensor sees a wall at the end of this cell that the map has open
-        (a misread, or a wall not yet seen): believe it after two fresh rangings agree,
-        and stop at the cell's centre to decide again, instead of driving into it."""
+        (a misread, or a wall not yet seen): believe it after two fresh rangings put it
+        at one place, and stop at the cell's centre to decide again, instead of driving
+        into it."""
         odo, sensing = self.odometry, self.sensing
         front = readings.tof_mm.get("front")
         if (front is None or not sensing.front_fresh
                 or self.walls.wall(odo.cell, odo.heading) is True):
             return
-        boundary_m = self._centre_m(straight) + self.config.geometry.cell_m / 2
+        cell_m = self.config.geometry.cell_m
+        boundary_m = self._centre_m(straight) + cell_m / 2
         to_wall_mm = (boundary_m - travelled) * MM_PER_M - sensing.front_to_boundary_mm
-        if to_wall_mm - front > -WALL_AHEAD_MARGIN_CELLS * self.config.geometry.cell_m * (
-                MM_PER_M):
+        if to_wall_mm - front > -WALL_AHEAD_MARGIN_CELLS * cell_m * MM_PER_M:
+            wall_m = travelled + front / MM_PER_M  # where along the straight it is
+            if (self._walls_ahead and abs(wall_m - self._wall_ahead_m)
+                    > WALL_AHEAD_AGREE_CELLS * cell_m):
+                self._walls_ahead = 0  # not the wall the last ranging saw
             self._walls_ahead += 1
+            self._wall_ahead_m = wall_m
         else:
             self._walls_ahead = 0
         if self._walls_ahead < WALL_AHEAD_RANGINGS:

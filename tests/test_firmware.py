@@ -55,6 +55,29 @@ class LossyMouse(KinematicMouse):
         return readings
 
 
+class CrosstalkMouse(KinematicMouse):
+    """The kinematic mouse whose front part, on a ``share`` of its rangings (seeded),
+    reads two crosstalk rangings in a row: short, and 35 to 50 mm apart."""
+
+    def __init__(self, maze, share: float, seed: int = 0):
+        super().__init__(maze)
+        self.share, self.rng, self.pairs, self._second = share, random.Random(seed), 0, None
+
+    def readings(self):
+        fresh = self.t >= self._next_tof
+        readings = super().readings()
+        if fresh:
+            if self._second is not None:
+                self._tof["front"], self._second = self._second, None
+            elif self.rng.random() < self.share:
+                first = self.rng.uniform(30, 90)
+                self._tof["front"] = round(first)
+                self._second = round(first + self.rng.uniform(35, 50))
+                self.pairs += 1
+            readings = readings._replace(tof_mm=dict(self._tof))
+        return readings
+
+
 def fly(maze, firmware, seconds=400.0, press_after_s=0.5, mouse=None):
     """Run the firmware on the kinematic mouse; the operator presses SW41 when it waits."""
     mouse = mouse or KinematicMouse(maze)
@@ -509,6 +532,32 @@ def test_a_front_wall_misread_as_open_is_seen_in_time_and_the_mouse_stops():
     assert len(misread) >= 3
     assert t.phase == DONE, t.message
     assert firmware.walls_corrected >= 1  # (a misread the mouse never faced again stays)
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
+def test_two_front_rangings_that_place_the_wall_apart_are_not_a_wall_ahead():
+    """A tenth of the front rangings start a pair of crosstalk rangings, each short
+    of a wall, 35 to 50 mm apart: no wall is ever believed that is not there, and the
+    mission ends with the true map. Two rangings of one wall (the front misread test
+    above) are still believed."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = CrosstalkMouse(maze, share=0.1)
+    phantoms = []
+    believe = firmware._believe_inferred_wall
+
+    def counting(cell, direction):
+        if not maze.has_wall(cell, direction):
+            phantoms.append((cell, direction))
+        believe(cell, direction)
+
+    firmware._believe_inferred_wall = counting
+    _, _, cells = fly(maze, firmware, mouse=mouse)
+    t = firmware.telemetry()
+    assert mouse.pairs >= 20
+    assert not phantoms
+    assert t.phase == DONE, t.message
+    assert believed_walls_are_true(t, maze)
     assert len(cells) - 1 == maze.shortest_path_length()
 
 
