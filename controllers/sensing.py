@@ -349,11 +349,17 @@ class WallSensing:
             return RIGHT_WALL, right - nominal, (left, right)
         return NO_WALL, 0.0, (left, right)
 
-    def clear_of_posts(self, travelled: float, next_sense_m: float) -> bool:
-        """Are the side sensors well inside a cell, ``travelled`` metres along a straight
-        whose next sense point is ``next_sense_m``? Near a cell boundary, where a wall
-        may begin or end, their beams (25 degrees wide) catch the post's edge."""
+    def clear_of_posts(self, travelled: float, next_sense_m: float,
+                       speed_mps: float = 0.0) -> bool:
+        """Were the side sensors well inside a cell for the whole of their last ranging,
+        ``travelled`` metres along a straight whose next sense point is ``next_sense_m``,
+        at ``speed_mps``? Near a cell boundary, where a wall may begin or end, their
+        beams (25 degrees wide) catch the post's edge; and a ranging is of the window
+        before it (a VL6180X's 27 ms is 18 mm of a speedrun at 0.67 m/s), so the start
+        of that window must be clear too."""
         c = self.cell_m
         boundary = next_sense_m - self.sense_offset_m  # of the cell ahead, from the start
         along = (travelled + self.side_sensor_x_m - boundary) % c
-        return POST_CLEARANCE_CELLS * c < along < (1 - POST_CLEARANCE_CELLS) * c
+        window_m = speed_mps * self.side_hold_s
+        return POST_CLEARANCE_CELLS * c < along - window_m and along < (
+            1 - POST_CLEARANCE_CELLS) * c

@@ -291,3 +291,28 @@ def test_a_front_wall_seen_by_one_ranging_alone_is_open_if_seen_past_else_doubtf
             assert periods > 1
         else:
             assert periods == expected[1], (rangings, periods)
+
+
+def test_a_side_ranging_is_clear_of_the_posts_only_if_its_whole_window_was():
+    """Clear of the posts: the side sensors 27 mm (0.15 cells) or more past a boundary
+    and as far short of the next. At speed the ranging read now is of the 27 ms before
+    (the part's 25 ms and a control period), so its window's start must be clear too:
+    at 0.67 m/s that is 18.1 mm further into the cell."""
+    config = FirmwareConfig()
+    s = WallSensing(config)
+    side_x = config.geometry.side_sensor_x_m
+    next_sense_m = (0.5 + 0.14) * 0.180  # a straight from a centre: the cell ahead's
+    boundary_m = 0.5 * 0.180  # boundary, and its sense point 0.14 cells past it
+
+    def clear(along_mm, speed_mps):
+        travelled = boundary_m + along_mm / 1000 - side_x
+        return s.clear_of_posts(travelled, next_sense_m, speed_mps)
+
+    window_mm = 0.67 * (0.025 + 0.002) * 1000
+    assert window_mm == pytest.approx(18.09)
+    for along_mm, at_rest, at_speed in ((20, False, False), (30, True, False),
+                                        (27 + window_mm - 1, True, False),
+                                        (27 + window_mm + 1, True, True), (150, True, True),
+                                        (155, False, False), (180 + 50, True, True)):
+        assert clear(along_mm, 0.0) is at_rest, along_mm
+        assert clear(along_mm, 0.67) is at_speed, along_mm
