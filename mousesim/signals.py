@@ -10,11 +10,14 @@ SIGTERM, 129 for SIGHUP.
   an early Ctrl-C still writes the report and the recording.
 - Once one signal has been delivered, later ones are ignored: the report and the
   recording are being written and must not be cut short.
+- A process forked from the command (a batch's pool worker) that gets one before it
+  has set its own handlers just exits, quietly, with the same status.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 
 STOP_SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None))
@@ -40,9 +43,13 @@ class _State:
     live = False
     pending: int | None = None
     delivered: int | None = None
+    pid: int | None = None
+    """The process that installed the handlers."""
 
 
 def _handle(signum, frame) -> None:
+    if os.getpid() != _State.pid:  # a child forked before it set its own handlers
+        raise SystemExit(SIGNAL_EXIT_BASE + signum)
     if _State.delivered is not None:
         return  # already stopping: let the report be written
     if not _State.live:
@@ -58,6 +65,7 @@ def install() -> None:
     A signal the process was started with ignored stays ignored (``nohup`` ignores
     SIGHUP; a shell's background job, SIGINT)."""
     _State.live, _State.pending, _State.delivered = False, None, None
+    _State.pid = os.getpid()
     for signum in STOP_SIGNALS:
         if signal.getsignal(signum) is not signal.SIG_IGN:
             signal.signal(signum, _handle)

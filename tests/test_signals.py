@@ -154,3 +154,32 @@ def test_an_interrupted_batch_ends_at_once_with_the_runs_it_finished(
     written = json.loads(out.read_text())
     assert written["summary"]["runs"] == len(written["runs"]) < BATCH_MAZES
     assert "None" not in stdout
+
+
+def _sleep_in_child() -> None:
+    time.sleep(30.0)
+
+
+def test_a_child_forked_before_setting_its_handlers_exits_quietly_on_sigterm(capfd):
+    """A process forked from a command whose stop signals are live (the pool starting a
+    worker in place of one that died, as the batch ends the pool) inherits the
+    command's handler: it exits with 143 and no traceback, not as the command would."""
+    import multiprocessing
+
+    from mousesim import signals
+
+    previous = {s: signal.getsignal(s) for s in signals.STOP_SIGNALS}
+    try:
+        signals.install()
+        signals.go_live()
+        child = multiprocessing.get_context("fork").Process(target=_sleep_in_child)
+        child.start()
+        time.sleep(0.5)
+        os.kill(child.pid, signal.SIGTERM)
+        child.join(10.0)
+    finally:
+        signals.install()  # the module's state as before the test; then the handlers
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    assert child.exitcode == 128 + signal.SIGTERM
+    assert "Traceback" not in capfd.readouterr().err
