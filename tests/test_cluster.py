@@ -55,11 +55,11 @@ def test_two_tune_workers_share_a_postgresql_study_and_survive_a_kill(tmp_path, 
             # is recorded): a worker killed between creating a trial and its first
             # heartbeat leaves a trial that Optuna's stale check never sees
             try:
-                trials = study().trials
+                now = study()
             except KeyError:  # the study's record is not there yet
                 return False
-            running = [t for t in trials if t.state == optuna.trial.TrialState.RUNNING]
-            return _finished(study()) >= 2 and bool(running) and all(t.params for t in running)
+            running = [t for t in now.trials if t.state == optuna.trial.TrialState.RUNNING]
+            return _finished(now) >= 2 and bool(running) and all(t.params for t in running)
 
         assert wait_for(started, WORKER_TIMEOUT_S)
         first.kill()  # mid-study: its trial under way is left running
