@@ -514,7 +514,8 @@ class MouseFirmware:
                                                  or periods >= CHECK_MIN_PERIODS):
                 self.walls.set_wall(cell, direction, present)
                 key = wall_key(cell, direction)
-                if present and periods < DOUBTFUL_PERIODS and not at_centre:
+                if (present and periods < DOUBTFUL_PERIODS and not at_centre
+                        and key not in self._doubted):
                     self._doubtful[key] = (cell, direction)
                 elif periods >= DOUBTFUL_PERIODS or not present:
                     self._doubtful.pop(key, None)
@@ -546,17 +547,7 @@ class MouseFirmware:
     def _decide_at_centre(self) -> None:
         """Stopped at a cell centre: arrive, turn, or drive on."""
         self._check_passed_walls(ended=True)
-        direction = self.planner.next_direction()
-        if direction is None and self._doubtful:
-            # no path with every wall believed: forget those believed on too little
-            # evidence (they are unknown again, to be looked at), and plan again
-            for key, (cell, d) in self._doubtful.items():
-                if self.walls.wall(cell, d) is True:
-                    self.walls.set_wall(cell, d, None)
-                    self.walls_doubted += 1
-                    self._doubted.add(key)
-            self._doubtful.clear()
-            direction = self.planner.next_direction()
+        direction = self._direction_or_doubt()
         if direction is None:
             self._fail("NO PATH")
             return
@@ -599,6 +590,35 @@ class MouseFirmware:
             self._finish_search()
             return
         self._decide_at_centre()
+
+    def _direction_or_doubt(self) -> int | None | str:
+        """The next direction. With no path with every wall believed, the walls that may
+        be wrong are forgotten (unknown again, to be looked at) and the plan made again:
+        first those believed on too little evidence; then, on a leg that explores (an
+        unknown wall open), those that close off the cells the mouse can reach, which
+        hold any wall misread or put a cell off by the odometry that blocks the way.
+        A wall is forgotten so once at most: seen again, it is believed, and with
+        nothing left to doubt there is no path."""
+        direction = self.planner.next_direction()
+        if direction is None and self._doubtful:
+            self._doubt(list(self._doubtful.values()))
+            self._doubtful.clear()
+            direction = self.planner.next_direction()
+        leg = self.planner.leg
+        if direction is None and leg is not None and leg.optimistic:
+            around = self.walls.walls_around(self.walls.reachable(self.odometry.cell, True))
+            around = [(cell, d) for cell, d in around if wall_key(cell, d) not in self._doubted]
+            if around:
+                self._doubt(around)
+                direction = self.planner.next_direction()
+        return direction
+
+    def _doubt(self, walls: list[tuple[tuple[int, int], int]]) -> None:
+        for cell, d in walls:
+            if self.walls.wall(cell, d) is True:
+                self.walls.set_wall(cell, d, None)
+                self.walls_doubted += 1
+                self._doubted.add(wall_key(cell, d))
 
     def _finish_search(self) -> None:
         """Back at the start: face the start heading, then wait IDLE for SW41."""

@@ -115,6 +115,19 @@ class WallMap:
                 queue.append((x - 1, y))
         return dist
 
+    def reachable(self, cell: Cell, optimistic: bool) -> set[Cell]:
+        """The cells a route joins to ``cell`` under the chosen assumption."""
+        flood = self.flood([cell], optimistic)
+        return {(x, y) for x in range(self.width) for y in range(self.height)
+                if flood[x][y] < UNREACHABLE}
+
+    def walls_around(self, region: set[Cell]) -> list[tuple[Cell, int]]:
+        """The walls believed present between ``region`` and the cells outside it, each
+        once, from its side in ``region``."""
+        return [(cell, d) for cell in sorted(region) for d in range(4)
+                if self.contains(step(cell, d)) and step(cell, d) not in region
+                and self.wall(cell, d) is True]
+
     def best_direction(self, cell: Cell, heading: int, flood: list[list[int]],
                        optimistic: bool) -> int | None:
         """The open direction from ``cell`` downhill in ``flood``; straight on wins a tie,

@@ -118,6 +118,25 @@ def test_unreachable_goal():
     assert walls.path((0, 0), NORTH, [(1, 1)], optimistic=True) is None
 
 
+def test_the_walls_around_what_is_reachable_close_it_off():
+    walls = WallMap(3, 3)
+    for d in range(4):
+        walls.set_wall((1, 1), d, True)  # the middle cell walled in
+    walls.set_wall((0, 2), EAST, True)
+    outside = walls.reachable((0, 0), optimistic=True)
+    assert outside == set(walls_cells(3, 3)) - {(1, 1)}
+    around = walls.walls_around(outside)
+    # the middle cell's four walls, each once from its side outside; not (0, 2)'s east
+    assert sorted(around) == [((0, 1), EAST), ((1, 0), NORTH), ((1, 2), SOUTH), ((2, 1), WEST)]
+    assert walls.walls_around({(1, 1)}) == [((1, 1), d) for d in range(4)]
+    assert walls.reachable((1, 1), optimistic=True) == {(1, 1)}
+    assert walls.walls_around(walls.reachable((0, 0), optimistic=False)) == []
+
+
+def walls_cells(width: int, height: int) -> list[tuple[int, int]]:
+    return [(x, y) for x in range(width) for y in range(height)]
+
+
 def test_boundary_stays_closed_whatever_a_sensor_says():
     walls = WallMap(2, 2)
     walls.set_wall((0, 0), WEST, False)

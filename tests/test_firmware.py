@@ -794,6 +794,33 @@ def test_walls_believed_on_no_evidence_are_doubted_when_there_is_no_path():
     assert len(cells) - 1 == maze.shortest_path_length()
 
 
+def test_a_wall_misread_on_a_long_look_is_doubted_when_it_closes_off_the_way():
+    """The corridor's wall ahead of the third cell read as there on every ranging (no
+    doubt on the evidence), once: with no path, the walls that close off the cells the
+    mouse can reach are forgotten, that one among them; the mouse drives on, sees it
+    open, and completes the mission. Without that doubt, the wall stands and there is
+    no path."""
+    maze = _corridor_maze()
+    firmware = firmware_for(maze)
+    original = firmware.sensing.cell_walls
+    misread_in = (0, 2)
+
+    def misreading(readings, at_centre, sense_m=None):
+        walls = original(readings, at_centre, sense_m)
+        if firmware.odometry.cell == misread_in and not firmware.walls_doubted:
+            return [(turn, True if turn == 0 else present, CHECK_MIN_PERIODS)
+                    for turn, present, _ in walls]
+        return walls
+
+    firmware.sensing.cell_walls = misreading
+    _, _, cells = fly(maze, firmware, seconds=120)
+    t = firmware.telemetry()
+    assert firmware.walls_doubted == 1
+    assert t.phase == DONE, t.message
+    assert believed_walls_are_true(t, maze)
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
 def test_an_opening_seen_on_no_evidence_is_turned_into_from_a_stop():
     """The corner's opening decided at the sense point on no votes (as when no ranging
     fitted inside the cell): it may be a lost ranging of a wall, so the mouse stops at
