@@ -4,7 +4,8 @@ Run: python benchmarks/bench_robustness.py [--sample quick|stated|full] [--only 
 (writes the "robustness" section of BENCHMARKS.md and out/robustness-*.json)
 
 Each setting is the ideal world with one imperfection changed, at the level a real
-maze and real parts show and at twice it; ``seed N`` draws another set of the ideal
+maze and real parts show and at twice it (the contest world's own imperfections by
+group, CONTEST_PARTS); ``seed N`` draws another set of the ideal
 world's imperfections (the motors' mismatch, the parts' noise); ``contest world,
 seed N`` is the ``contest``
 world (mousesim/worlds.py) over ten seeds. The samples (fixed, sorted file lists):
@@ -68,6 +69,46 @@ CONTEST_X2 = merged(_twice(world_tables("contest")), {"sim": {
 """The contest world with every imperfection twice as large, the motors' mismatch and
 the parts' noise (on in every world) included."""
 
+CONTEST_PARTS: dict[str, tuple[str, ...]] = {
+    "maze geometry": ("maze.wall_offset_mm", "maze.wall_angle_deg", "maze.post_offset_mm",
+                      "maze.wall_thickness_mm", "maze.wall_height_mm", "maze.gap_mm",
+                      "maze.floor_step_mm"),
+    "maze surfaces": ("maze.floor_friction_spread", "maze.reflectance_spread"),
+    "range-status failures": ("tof.status_fail_at_max", "tof.status_fail_grazing"),
+    "crosstalk": ("tof.crosstalk_probability",),
+    "ranging latency": ("tof.latency",),
+    "battery sag": ("battery_resistance_ohm",),
+    "drivetrain": ("wheel_radius_spread", "gearbox_drag_spread", "backlash_deg"),
+}
+"""The contest world's other imperfections (its cone and lost rangings have rows of
+their own), by what they come from: each group alone in the ideal world, at the
+contest level and at twice it (the latency is a switch: one row)."""
+
+
+def _contest_part(keys: tuple[str, ...]) -> dict:
+    """The ``[sim]`` tables of the contest world's settings ``keys`` ("table.key" for
+    its sub-tables) alone."""
+    contest = world_tables("contest")["sim"]
+    part: dict = {}
+    for key in keys:
+        *tables, name = key.split(".")
+        source, target = contest, part
+        for table in tables:
+            source, target = source[table], target.setdefault(table, {})
+        target[name] = source[name]
+    return {"sim": part}
+
+
+def _contest_parts() -> dict[str, tuple[dict, int]]:
+    settings = {}
+    for name, keys in CONTEST_PARTS.items():
+        part = _contest_part(keys)
+        settings[name] = ({"tables": part}, 0)
+        if _twice(part) != part:
+            settings[f"{name} x2"] = ({"tables": _twice(part)}, 0)
+    return settings
+
+
 SETTINGS: dict[str, tuple[dict, int]] = {
     # name: (changes to [sim] / [sim.tof], seed)
     "defaults": ({}, 0),
@@ -85,6 +126,7 @@ SETTINGS: dict[str, tuple[dict, int]] = {
     "tyre friction 0.8": (_sim(tyre_friction=0.8), 0),
     "seed 2": ({}, 2),
     "seed 3": ({}, 3),
+    **_contest_parts(),
     **{f"contest world, seed {seed}": ({"world": "contest"}, seed) for seed in range(10)},
     "contest world x2, seed 0": ({"tables": CONTEST_X2}, 0),
 }
