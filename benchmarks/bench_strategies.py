@@ -60,8 +60,8 @@ def main() -> None:
     lines += ["### Default strategy (`proven`) on every maze", "",
               "| mazes | runs | success | no touch | exact wall map | shortest speedrun "
               "| median explore steps | median explore time (s) | median speedrun (s) "
-              "| median wall time (s) | proofs given up |",
-              "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "| median speedrun / lower bound | median wall time (s) | proofs given up |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     all_rows = []
     for label, files in full.items():
         s = run(label.split()[0].replace("-", ""), files, "proven")
@@ -70,6 +70,7 @@ def main() -> None:
                      f"{pct(s['no_touch_rate'])} | {pct(s['wall_map_exact_rate'])} | "
                      f"{pct(s['speedrun_shortest_rate'])} | {s['median_explore_steps']} | "
                      f"{s['median_explore_time_s']} | {s['median_speedrun_time_s']} | "
+                     f"{s['median_speedrun_vs_bound']} | "
                      f"{s['median_wall_time_s']} | {s['proofs_given_up']} |")
     unsolvable = [f for f in classic if mazes.load(f).shortest_path_length() is None]
     if unsolvable:

@@ -215,6 +215,9 @@ def summary(reports: list[dict]) -> dict:
         "median_explore_steps": _median([r["explore"]["steps"] for r in succeeded]),
         "median_explore_time_s": _median([r["explore"]["sim_time_s"] for r in succeeded]),
         "median_speedrun_time_s": _median([r["speedrun"]["sim_time_s"] for r in succeeded]),
+        "median_speedrun_vs_bound": _median([
+            r["speedrun"]["sim_time_s"] / r["speedrun"]["lower_bound_s"] for r in succeeded
+            if r["speedrun"].get("lower_bound_s")]),
         "median_wall_time_s": _median([r.get("wall_time_s") for r in runs]),
     }
 
@@ -222,7 +225,8 @@ def summary(reports: list[dict]) -> dict:
 CSV_FIELDS = ("file", "maze", "size", "strategy", "seed", "success", "failure", "touches",
               "explore_sim_time_s", "explore_steps", "explore_cells_visited",
               "explore_distance_m", "speedrun_sim_time_s", "speedrun_cells",
-              "speedrun_reached_goal", "speedrun_max_speed_mps", "shortest_path_cells",
+              "speedrun_reached_goal", "speedrun_max_speed_mps", "speedrun_lower_bound_s",
+              "shortest_path_cells",
               "proof_given_up", "wall_map_errors", "sim_time_s", "wall_time_s", "real_time_factor",
               "physics_steps")
 
@@ -263,7 +267,8 @@ def format_summary(s: dict) -> str:
         ("touches", str(s["touches_total"])),
         ("median explore", f"{_value(s['median_explore_steps'])} cell moves, "
                            f"{_value(s['median_explore_time_s'])} s"),
-        ("median speedrun", f"{_value(s['median_speedrun_time_s'])} s"),
+        ("median speedrun", f"{_value(s['median_speedrun_time_s'])} s, "
+                            f"{_value(s.get('median_speedrun_vs_bound'))}x its lower bound"),
         ("median wall time", f"{_value(s['median_wall_time_s'])} s per run"),
     ]
     width = max(len(k) for k, _ in rows)

@@ -28,6 +28,8 @@ def format_summary(report: dict, world: str | None = None) -> str:
                      f"{_fmt(speedrun.get('distance_m'), ' m', 2)}, "
                      f"top speed {_fmt(speedrun['max_speed_mps'], ' m/s', 2)}, "
                      f"goal {'reached' if speedrun['reached_goal'] else 'not reached'}"),
+        ("path", _moves(speedrun.get("moves"))),
+        ("bound", _bound(speedrun)),
         ("touches", str(report["touches"])),
         ("wall errors", str(report["wall_map_errors"])),
         ("motors", _motors(report.get("motors"))),
@@ -38,6 +40,22 @@ def format_summary(report: dict, world: str | None = None) -> str:
     ]
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"{name:>{width}}  {text}" for name, text in rows)
+
+
+def _moves(moves: dict | None) -> str:
+    if moves is None:
+        return "-"
+    return (f"{moves['straights']} straights, {moves['right_turns']} right and "
+            f"{moves['left_turns']} left quarter turns, {moves['turns_back']} turns back, "
+            f"{moves['diagonals']} diagonals")
+
+
+def _bound(speedrun: dict) -> str:
+    least, took = speedrun.get("lower_bound_s"), speedrun["sim_time_s"]
+    if least is None or took is None:
+        return "-"
+    return (f"{least:.2f} s for a point mass with the mouse's top speed, motors and "
+            f"grip on this path: the speedrun took {took / least:.2f}x that")
 
 
 def _motors(motors: dict | None) -> str:

@@ -25,7 +25,7 @@ from controllers.config import (
 from controllers.firmware import MouseFirmware
 from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Firmware, Telemetry
 
-from . import signals
+from . import bound, signals
 from .maze import Maze
 from .sim import PhysicsWarning, SimConfig, Simulator
 from .worlds import DEFAULT_WORLD, world_tables
@@ -280,6 +280,17 @@ class Mission:
                 if not self._reached_goal:
                     self.failure = "the speedrun ended outside the goal"
 
+    def _against_the_bound(self) -> dict:
+        """The speedrun's path to the goal as moves, and the least time a point mass with
+        the mouse's physics needs over it (mousesim.bound), once the goal is reached."""
+        if not self._reached_goal:
+            return {"moves": None, "lower_bound_s": None}
+        path = self._speedrun_path
+        to_goal = path[:next(i for i, c in enumerate(path) if c in self.maze.goals) + 1]
+        least = bound.lower_bound_s(to_goal, self.sim.scale.cell, self.sim.point_mass())
+        return {"moves": bound.path_moves(to_goal),
+                "lower_bound_s": None if least is None else round(least, 4)}
+
     def report(self) -> dict:
         sim, telemetry = self.sim, self.telemetry
         t = sim.time_s
@@ -313,6 +324,7 @@ class Mission:
                 "distance_m": (None if self._speedrun_distance is None
                                else round(self._speedrun_distance, 4)),
                 "max_speed_mps": round(self._max_speed, 4),
+                **self._against_the_bound(),
             },
             # proven: the contest's time ran short and the mouse went home unproven
             "proof_given_up": telemetry.proof_given_up,

@@ -23,6 +23,7 @@ import numpy as np
 from controllers.config import check_ranges
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
+from .bound import PointMass
 from .maze import Maze
 from .world import TOF_SENSORS, WALL_GROUP, MazeBuild, MazeScale, World, build, motor_torque_factor
 
@@ -89,6 +90,8 @@ WHEEL_CALIBRATION_ERROR = 0.0002
 counts curves by 0.5 mm per 0.01% of difference, and a ruler reads the drift to a few
 millimetres."""
 DRIVETRAIN_STREAM = 0x64726976
+SETTLE_S = 0.3
+"""How long a copy of the world is left to settle before its contact forces are read."""
 """Seeds the drivetrain's draws apart from the motors' and the sensors': setting a
 spread leaves every other draw as it was."""
 
@@ -280,6 +283,7 @@ class Simulator:
         self._wheel_joints = [model.joint(f"wheel_{s}") for s in ("left", "right")]
         self._wheel_qpos = [int(j.qposadr[0]) for j in self._wheel_joints]
         self._wheel_dof = [int(j.dofadr[0]) for j in self._wheel_joints]
+        self._wheel_geoms = [f"wheel_{s}_tyre" for s in ("left", "right")]
         self.gear = float(model.actuator_gear[self._actuators[0], 0])
         self.wheel_radius = float(model.geom("wheel_left_tyre").size[0])
         self.track = float(abs(model.body("wheel_left").pos[1] - model.body("wheel_right").pos[1]))
@@ -294,6 +298,7 @@ class Simulator:
         self._draw_drivetrain(config, seed)
         for panel, grip in world.floor_grip.items():  # a panel's own friction on the tyres
             model.geom(panel).friction[0] = config.tyre_friction * grip
+        self._best_grip = max(world.floor_grip.values(), default=1.0)
         # the motor driver: battery voltage times duty, times each motor's factor
         self._volts_per_pwm = tuple(config.battery_voltage * f / PWM_MAX
                                     for f in self.motor_factors)
@@ -631,6 +636,47 @@ class Simulator:
     def true_tof_m(self) -> dict[str, float]:
         """The true distances behind the last readings (m, inf for no hit)."""
         return dict(self._tof_true_m)
+
+    def point_mass(self) -> PointMass:
+        """What this mouse's physics allows a point mass racing it (mousesim.bound): the
+        faster wheel's no-load speed at full duty, the stronger motor pair's force at
+        standstill, and the tyres' friction on the grippiest floor panel, so that the
+        bound it gives is one the mouse cannot beat."""
+        m = self.model
+        gravity = -float(m.opt.gravity[2])
+        mass = float(m.body_subtreemass[m.body("mouse").id])
+        top, push = 0.0, 0.0
+        for side in (0, 1):
+            radius = float(m.geom(self._wheel_geoms[side]).size[0])
+            top = max(top, self.predicted_wheel_speed(PWM_MAX, side) * radius)
+            actuator = self._actuators[side]
+            r_ohm, k = m.actuator_gainprm[actuator, 0], m.actuator_gainprm[actuator, 1]
+            volts = self.config.battery_voltage * max(self.motor_factors)
+            torque = self.gear * k / r_ohm * volts - m.dof_frictionloss[self._wheel_dof[side]]
+            push += max(0.0, torque) / radius
+        grip = self.config.tyre_friction * self._best_grip
+        return PointMass(top_speed_mps=top, push_mps2=push / mass,
+                         traction_mps2=grip * self._tyre_load_share() * gravity)
+
+    def _tyre_load_share(self) -> float:
+        """The share of the mouse's weight its tyres carry at rest (the skids carry the
+        rest), from the contact forces of a copy of the world settled for a moment."""
+        m = self.model
+        data = mujoco.MjData(m)
+        data.qpos[:] = self.data.qpos
+        data.qvel[:] = 0.0
+        data.qpos[self._root_qpos + 3:self._root_qpos + 7] = (1.0, 0.0, 0.0, 0.0)
+        for _ in range(round(SETTLE_S / m.opt.timestep)):
+            mujoco.mj_step(m, data)
+        tyres = {m.geom(name).id for name in self._wheel_geoms}
+        force = np.zeros(6)
+        on_tyres = total = 0.0
+        for i in range(data.ncon):
+            mujoco.mj_contactForce(m, data, i, force)
+            total += force[0]
+            if {int(data.contact[i].geom1), int(data.contact[i].geom2)} & tyres:
+                on_tyres += force[0]
+        return on_tyres / total if total > 0 else 1.0
 
     def predicted_wheel_speed(self, pwm: int, side: int = 0) -> float:
         """Steady unloaded wheel speed (rad/s) for a PWM duty, from the motor model.

@@ -1,6 +1,7 @@
 """End-to-end missions in the physics, small enough for CI, and the run command."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -17,6 +18,7 @@ from mousesim.runner import (
     load_config,
     wall_map_errors,
 )
+from mousesim.sim import Simulator
 
 SMALL = mazegen.generate(7, 5, 5)
 
@@ -59,7 +61,24 @@ def test_report_fields(small_report):
     assert set(small_report["explore"]) == {"sim_time_s", "steps", "cells_visited", "distance_m"}
     assert small_report["proof_given_up"] is False
     assert set(small_report["speedrun"]) == {"sim_time_s", "path", "reached_goal",
-                                             "distance_m", "max_speed_mps"}
+                                             "distance_m", "max_speed_mps", "moves",
+                                             "lower_bound_s"}
+
+
+def test_the_speedrun_is_set_beside_its_lower_bound(small_report):
+    """The path's moves as counted from its cells, and a lower bound below the run's
+    time, above what the path takes at the top speed from end to end."""
+    speedrun = small_report["speedrun"]
+    path = [tuple(c) for c in speedrun["path"]]
+    turns = sum((b[0] - a[0], b[1] - a[1]) != (c[0] - b[0], c[1] - b[1])
+                for a, b, c in zip(path, path[1:], path[2:]))
+    moves = speedrun["moves"]
+    assert moves["right_turns"] + moves["left_turns"] == turns
+    assert moves["straights"] == turns + 1 and moves["diagonals"] == 0
+    top = Simulator(SMALL).point_mass().top_speed_mps
+    assert (len(path) - 1.5) * 0.18 * (math.pi / 4) / top < speedrun["lower_bound_s"]
+    assert speedrun["lower_bound_s"] < speedrun["sim_time_s"]
+    assert "the speedrun took" in format_summary(small_report)
 
 
 def test_same_seed_same_run():
