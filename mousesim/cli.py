@@ -139,12 +139,23 @@ def cmd_maze_generate(args) -> int:
 
 
 def _load_sim_config(path, world: str):
+    """The simulator's config of a config file: its [sim], with the mouse its [mouse]
+    describes."""
+    import dataclasses
+
     from .config import from_tables, load_tables
+    from .mouse import MouseDescription
+    from .runner import check_mouse_config
     from .sim import SimConfig
     from .worlds import world_tables
 
-    base, tables = world_tables(world), {"sim": SimConfig}
-    return (load_tables(path, tables, base=base) if path else from_tables(base, tables))["sim"]
+    base, tables = world_tables(world), {"sim": SimConfig, "mouse": MouseDescription}
+    if not path:
+        return from_tables(base, tables)["sim"]
+    loaded = load_tables(path, tables, base=base)
+    sim = dataclasses.replace(loaded["sim"], mouse=loaded["mouse"])
+    check_mouse_config(path, sim)
+    return sim
 
 
 def cmd_world_export(args) -> int:
@@ -155,7 +166,7 @@ def cmd_world_export(args) -> int:
     sim = _load_sim_config(args.config, args.world)
     scale = args.scale or sim.scale
     built = world.build(maze, world.scale_by_name(scale) if scale else None, build=sim.maze,
-                        seed=args.seed)
+                        seed=args.seed, mouse=sim.mouse)
     output.write(args.output, built.to_xml().encode())
     print(f"wrote {args.output}: {built.scale.name} scale, {built.model.ngeom} geoms")
     return 0

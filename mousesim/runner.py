@@ -27,6 +27,7 @@ from controllers.hal import DONE, EXPLORE, FAILED, RACE, SEARCH_PHASES, WAIT, Fi
 
 from . import bound, signals
 from .maze import Maze
+from .mouse import MouseDescription
 from .sim import PhysicsWarning, SimConfig, Simulator
 from .worlds import DEFAULT_WORLD, world_tables
 
@@ -53,13 +54,19 @@ class RunConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class MissionConfig:
-    """Everything a ``--config`` TOML file can set: tables [run], [sim], [firmware],
-    [halfsize]."""
+    """Everything a ``--config`` TOML file can set: tables [run], [sim], [mouse],
+    [firmware], [halfsize]."""
 
     run: RunConfig = field(default_factory=RunConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    mouse: MouseDescription = field(default_factory=MouseDescription)
+    """The mouse as built (mousesim.mouse); the simulator gets it as ``sim.mouse``."""
     firmware: FirmwareConfig = field(default_factory=FirmwareConfig)
     halfsize: HalfSizeFirmware = field(default_factory=HalfSizeFirmware)
+
+    def __post_init__(self) -> None:
+        if self.sim.mouse != self.mouse:  # one description, wherever it is read
+            object.__setattr__(self, "sim", dataclasses.replace(self.sim, mouse=self.mouse))
 
     def firmware_for(self, scale: str) -> FirmwareConfig:
         """The firmware parameters of the mouse for a maze of this scale."""
@@ -76,8 +83,8 @@ class MissionConfig:
 
 
 HALF_SIZE_FIELDS = frozenset(f.name for f in dataclasses.fields(HalfSizeFirmware))
-TABLES = {"run": RunConfig, "sim": SimConfig, "firmware": FirmwareConfig,
-          "halfsize": HalfSizeFirmware}
+TABLES = {"run": RunConfig, "sim": SimConfig, "mouse": MouseDescription,
+          "firmware": FirmwareConfig, "halfsize": HalfSizeFirmware}
 
 
 def load_config(path: str | Path | None, world: str = DEFAULT_WORLD) -> MissionConfig:
@@ -89,12 +96,27 @@ def load_config(path: str | Path | None, world: str = DEFAULT_WORLD) -> MissionC
     if path is None:
         return MissionConfig(**from_tables(base, TABLES))
     config = MissionConfig(**load_tables(path, TABLES, base=base))
+    check_mouse_config(path, config.sim)
     try:
         config.firmware_for("halfsize")  # [halfsize] must fit with [firmware]
     except ValueError as error:
         raise ConfigError(path, line_of(read_toml(path)[1], "halfsize", ""),
                           f"[halfsize] with [firmware]: {error}") from None
     return config
+
+
+def check_mouse_config(path: str | Path, sim: SimConfig) -> None:
+    """The config file's [mouse] can be built on the mouse of its [sim] scale: else an
+    error naming the file and the line."""
+    from .config import ConfigError, line_of, read_toml
+    from .world import check_mouse
+
+    try:
+        check_mouse(sim.mouse, sim.scale)
+    except ValueError as error:
+        key = str(error).split(":", 1)[0]
+        raise ConfigError(path, line_of(read_toml(path)[1], "mouse", key),
+                          f"[mouse] {error}") from None
 
 
 class Observer(Protocol):
@@ -122,7 +144,7 @@ def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> G
         start_heading=heading, goals=maze.goals, contest_time_s=contest_time_s,
         cell_m=sim.scale.cell,
         wall_thickness_m=sim.scale.wall_thickness,
-        wheel_radius_m=sim.wheel_radius * ROLLING_RADIUS_FACTOR.get(sim.scale.name, 1.0),
+        wheel_radius_m=rolling_radius(sim),
         wheel_radius_ratio=sim.calibrated_wheel_ratio,
         track_m=sim.track, counts_per_wheel_rev=sim.counts_per_wheel_rev,
         front_sensor_x_m=float(front[0]), side_sensor_x_m=float(side[0]),
@@ -130,6 +152,18 @@ def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> G
         front_ranging_s=sim.config.tof.part("front").update_period_s,
         side_ranging_s=sim.config.tof.part("left").update_period_s,
     )
+
+
+def rolling_radius(sim: Simulator) -> float:
+    """The wheels' rolling radius as a builder calibrates it (ROLLING_RADIUS_FACTOR): the
+    loaded tyre creeps by a fixed fraction of a millimetre of radius, measured on the
+    model's wheels; a described wheel of another size loses the same."""
+    factor = ROLLING_RADIUS_FACTOR.get(sim.scale.name, 1.0)
+    if sim.config.mouse.wheel_diameter_m is None:
+        return sim.wheel_radius * factor
+    from .world import model_wheel_radius
+
+    return sim.wheel_radius - model_wheel_radius(sim.scale) * (1 - factor)
 
 
 def wall_map_errors(belief, maze: Maze, visited) -> int:

@@ -25,6 +25,7 @@ from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .bound import PointMass
 from .maze import Maze
+from .mouse import MouseDescription
 from .world import TOF_SENSORS, WALL_GROUP, MazeBuild, MazeScale, World, build, motor_torque_factor
 
 
@@ -198,6 +199,9 @@ class SimConfig:
     scale: str = ""
     """Maze scale, "classic" or "halfsize"; empty for the default by maze size."""
     tof: ToFConfig = field(default_factory=ToFConfig)
+    mouse: MouseDescription = field(default_factory=MouseDescription,
+                                    metadata={"configurable": False})
+    """The mouse as built: a config file's [mouse] table (MissionConfig.mouse)."""
     maze: MazeBuild = field(default_factory=MazeBuild)
     """The maze as built: its parts off the rules' figures (``[sim.maze]``)."""
 
@@ -265,7 +269,8 @@ class Simulator:
             from .world import scale_by_name
 
             world = build(maze, scale_by_name(config.scale) if config.scale else None,
-                          rangefinders=False, build=config.maze, seed=seed)
+                          rangefinders=False, build=config.maze, seed=seed,
+                          mouse=config.mouse)
         self.world = world
         self.maze = maze
         self.model = model = world.model

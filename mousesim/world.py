@@ -21,6 +21,7 @@ from controllers.config import MM_PER_M, check_ranges
 from models import MOUSE_XML
 
 from .maze import Cell, Maze
+from .mouse import MouseDescription, describe
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -242,8 +243,10 @@ class World:
 
 
 def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | None = None,
-               seed: int = 0) -> tuple[mujoco.MjSpec, MazeScale, dict, dict]:
-    """The MjSpec of the mouse in ``maze``, facing north in the start cell, built to the
+               seed: int = 0, mouse: MouseDescription | None = None,
+               ) -> tuple[mujoco.MjSpec, MazeScale, dict, dict]:
+    """The MjSpec of the mouse (models/mouse.xml at the maze's scale, as ``mouse``
+    describes it) in ``maze``, facing north in the start cell, built to the
     tolerances ``build`` (drawn from ``seed``); and the reflectance of each wall and
     post and the grip of each floor panel that differ from 1, by geom name."""
     scale = scale or default_scale(maze)
@@ -252,6 +255,7 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     spec.modelname = f"mousesim {maze.name or 'maze'} {maze.width}x{maze.height}"
     scale_mouse(spec, scale.mouse_scale)
     _redesign(spec, scale)
+    describe(spec, mouse or MouseDescription())
     c = scale.cell
 
     spec.add_material(name="maze_floor", rgba=[0.1, 0.1, 0.1, 1])
@@ -309,6 +313,29 @@ def _redesign(spec: mujoco.MjSpec, scale: MazeScale) -> None:
             site = spec.site(f"tof_front_{side}")
             site.pos = [min(site.pos[0], scale.chassis_front_m - DIAGONAL_INSET_M),
                         *site.pos[1:]]
+
+
+def model_wheel_radius(scale: MazeScale) -> float:
+    """The tyre radius of models/mouse.xml's mouse at ``scale``."""
+    spec = mujoco.MjSpec.from_file(str(MOUSE_XML))
+    return float(spec.geom("wheel_left_tyre").size[0]) * scale.mouse_scale
+
+
+def check_mouse(mouse: MouseDescription, scale: str = "") -> None:
+    """A ValueError naming the field if ``mouse`` cannot be built on the mouse of
+    ``scale`` ("classic" or "halfsize"; empty: on both, as a maze of either size may
+    be run)."""
+    if not mouse.described:
+        return
+    for name in (scale,) if scale else tuple(SCALES):
+        spec = mujoco.MjSpec.from_file(str(MOUSE_XML))
+        scale_mouse(spec, SCALES[name].mouse_scale)
+        _redesign(spec, SCALES[name])
+        try:
+            describe(spec, mouse)
+        except ValueError as error:
+            hint = "" if scale else "; for a mouse of one class set [sim] scale"
+            raise ValueError(f"{error} (on the {name} mouse{hint})") from None
 
 
 def _stream(seed: int, part: int) -> np.random.Generator:
@@ -444,14 +471,15 @@ def start_heading(maze: Maze) -> float:
 
 
 def build(maze: Maze, scale: MazeScale | None = None, *, rangefinders: bool = True,
-          build: MazeBuild | None = None, seed: int = 0) -> World:
+          build: MazeBuild | None = None, seed: int = 0,
+          mouse: MouseDescription | None = None) -> World:
     """Compile the world for ``maze``.
 
     ``rangefinders=False`` leaves out the ToF ``rangefinder`` sensors, which MuJoCo
     would cast at every physics step: the simulator casts the same rays itself,
     only when a part takes a new reading (every 20 to 33 ms).
     """
-    spec, scale, reflectance, grip = build_spec(maze, scale, build, seed)
+    spec, scale, reflectance, grip = build_spec(maze, scale, build, seed, mouse)
     if not rangefinders:
         for sensor in list(spec.sensors):
             if sensor.type == mujoco.mjtSensor.mjSENS_RANGEFINDER:

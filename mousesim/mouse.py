@@ -1,0 +1,181 @@
+"""The builder's own mouse: a ``[mouse]`` description applied to models/mouse.xml.
+
+Each field left out keeps the model's value (on a half-size maze, the half-size
+mouse's: models/README.md); each given is the builder's mouse as measured or as its
+parts' datasheets say, in SI units, whatever the maze's scale. :func:`describe`
+edits the mouse's MjSpec to match; the firmware's geometry is read off the model
+afterwards (``runner.geometry_for``), so it follows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import mujoco
+import numpy as np
+
+from controllers.config import check_ranges
+
+RPM_TO_RAD_S = 2 * math.pi / 60
+WHEELS = ("left", "right")
+MASS_EXACT = 1e-12
+"""A mass factor this close to 1 leaves the model's masses as they are."""
+
+RANGES = {
+    "mass_kg": (0.005, 2.0),
+    "wheel_diameter_m": (0.008, 0.1),
+    "wheel_width_m": (0.002, 0.04),
+    "track_m": (0.02, 0.25),
+    "gear_ratio": (1.0, 1000.0),
+    "motor_k_v_s_per_rad": (1e-5, 1.0),
+    "motor_resistance_ohm": (0.01, 1000.0),
+    "motor_rated_voltage_v": (0.5, 24.0),
+    "motor_no_load_rpm": (100.0, 100_000.0),
+    "motor_stall_torque_nm": (1e-5, 10.0),
+    "gearbox_drag_nm": (0.0, 1.0),
+    "rotor_inertia_kgm2": (0.0, 1e-4),
+}
+DATASHEET = ("motor_rated_voltage_v", "motor_no_load_rpm", "motor_stall_torque_nm")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MouseDescription:
+    """``[mouse]``: the mouse as built. Unset fields keep models/mouse.xml's value."""
+
+    mass_kg: float | None = None
+    """The whole mouse, wheels included (the model: 0.112 kg). Every part's mass and
+    inertia scales with it, so the centre of mass stays where it is."""
+    wheel_diameter_m: float | None = None
+    """The tyres' diameter (the model: 0.032 m). The body rides on them: the chassis
+    and the sensors keep their heights above the axle, the skids their clearance from
+    the floor."""
+    wheel_width_m: float | None = None
+    """The wheels' width (the model: 0.008 m)."""
+    track_m: float | None = None
+    """Wheel centre to wheel centre (the model: 0.074 m); the wheels must clear the
+    chassis."""
+    gear_ratio: float | None = None
+    """Motor turns per wheel turn (the model: 20, an N20 20:1)."""
+    motor_k_v_s_per_rad: float | None = None
+    """The motor's back-EMF (and torque) constant, V s/rad at the motor shaft (the model:
+    0.00358, an N20 6 V at 16,000 rpm)."""
+    motor_resistance_ohm: float | None = None
+    """The motor's effective resistance: the one whose torque line, gearbox losses
+    included, gives the gearmotor's stall torque (the model: 25.7; the winding's own,
+    which sets the current, is ``[sim] winding_resistance_ohm``)."""
+    motor_rated_voltage_v: float | None = None
+    """With ``motor_no_load_rpm`` and ``motor_stall_torque_nm``, the gearmotor as its
+    datasheet gives it, in place of K and R: K = V / no-load speed, R = G K V / stall."""
+    motor_no_load_rpm: float | None = None
+    """The motor shaft's no-load speed at the rated voltage (rpm)."""
+    motor_stall_torque_nm: float | None = None
+    """The stall torque at the gearbox's output at the rated voltage (N m)."""
+    gearbox_drag_nm: float | None = None
+    """The gearbox's no-load drag at the wheel (N m; the model: 6e-4): the PWM dead band."""
+    rotor_inertia_kgm2: float | None = None
+    """The motor's rotor inertia (kg m², the model: 1e-8); the wheel feels it times the
+    gear ratio squared."""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, {k: r for k, r in RANGES.items() if getattr(self, k) is not None})
+        given = [name for name in DATASHEET if getattr(self, name) is not None]
+        if given and len(given) != len(DATASHEET):
+            missing = [name for name in DATASHEET if name not in given]
+            raise ValueError(f"{given[0]} needs {' and '.join(missing)} too: the datasheet's "
+                             "three figures give the motor's K and R")
+        if given and (self.motor_k_v_s_per_rad is not None
+                      or self.motor_resistance_ohm is not None):
+            raise ValueError(f"{given[0]}: give the motor by its datasheet or by "
+                             "motor_k_v_s_per_rad and motor_resistance_ohm, not both")
+
+    @property
+    def described(self) -> bool:
+        """Any field set."""
+        return any(getattr(self, f.name) is not None for f in fields(self))
+
+
+def describe(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
+    """Edit the mouse in ``spec`` (models/mouse.xml, scaled) to ``mouse``; a described
+    mouse that cannot be built (a wheel inside the body) is a ValueError naming the
+    field."""
+    if not mouse.described:
+        return
+    _wheels(spec, mouse)
+    _motors(spec, mouse)
+    if mouse.mass_kg is not None:
+        bodies = [b for b in spec.bodies if b.name != "world"]
+        factor = mouse.mass_kg / sum(b.mass for b in bodies)
+        if abs(factor - 1) > MASS_EXACT:
+            for body in bodies:
+                body.mass *= factor
+                body.inertia = np.asarray(body.inertia) * factor
+
+
+def _wheels(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
+    tyre = spec.geom("wheel_left_tyre")
+    old_radius = float(tyre.size[0])
+    radius = old_radius if mouse.wheel_diameter_m is None else mouse.wheel_diameter_m / 2
+    rim = spec.geom("wheel_left_rim")
+    half_width = float(rim.size[1]) if mouse.wheel_width_m is None else mouse.wheel_width_m / 2
+    # how far the hub (a visual) stands proud of the rim on each side
+    hub_proud = float(spec.geom("wheel_left_hub").size[1] - rim.size[1])
+    track = (2 * abs(float(spec.body("wheel_left").pos[1])) if mouse.track_m is None
+             else mouse.track_m)
+    chassis = spec.geom("chassis_collision")
+    body_half_width = abs(float(chassis.pos[1])) + float(chassis.size[1])
+    if track / 2 - half_width < body_half_width:
+        key = "track_m" if mouse.track_m is not None else "wheel_width_m"
+        raise ValueError(f"{key}: wheels {2 * half_width * 1000:g} mm wide on a "
+                         f"{track * 1000:g} mm track would be inside the body, "
+                         f"{2 * body_half_width * 1000:g} mm wide")
+    grow = radius / old_radius
+    for side, sign in zip(WHEELS, (1, -1)):
+        wheel = spec.body(f"wheel_{side}")
+        if mouse.track_m is not None:
+            wheel.pos = [wheel.pos[0], sign * track / 2, wheel.pos[2]]
+        spec.geom(f"wheel_{side}_tyre").size = [radius, *spec.geom(f"wheel_{side}_tyre").size[1:]]
+        for part in ("rim", "visual"):
+            geom = spec.geom(f"wheel_{side}_{part}")
+            geom.size = [radius, half_width, geom.size[2]]
+        hub = spec.geom(f"wheel_{side}_hub")
+        hub.size = [hub.size[0] * grow, half_width + hub_proud, hub.size[2] * grow]
+        if grow != 1:
+            wheel.inertia = np.asarray(wheel.inertia) * grow**2
+    if grow != 1:  # the body rides on the new wheels; the skids keep their clearance
+        rise = radius - old_radius
+        mouse_body = spec.body("mouse")
+        mouse_body.pos = [mouse_body.pos[0], mouse_body.pos[1], mouse_body.pos[2] + rise]
+        for name in ("front_skid", "rear_skid"):
+            skid = spec.geom(name)
+            skid.pos = [skid.pos[0], skid.pos[1], skid.pos[2] - rise]
+        for key in spec.keys:
+            qpos = np.array(key.qpos)
+            qpos[2] += rise
+            key.qpos = qpos
+
+
+def _motors(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
+    for side in WHEELS:
+        actuator = spec.actuator(f"motor_{side}")
+        old_gear = float(actuator.gear[0])
+        gear = old_gear if mouse.gear_ratio is None else mouse.gear_ratio
+        gain = np.array(actuator.gainprm)  # dcmotor: [resistance, motor constant, ...]
+        if mouse.motor_rated_voltage_v is not None:
+            volts = mouse.motor_rated_voltage_v
+            gain[1] = volts / (mouse.motor_no_load_rpm * RPM_TO_RAD_S)
+            gain[0] = gear * gain[1] * volts / mouse.motor_stall_torque_nm
+        if mouse.motor_k_v_s_per_rad is not None:
+            gain[1] = mouse.motor_k_v_s_per_rad
+        if mouse.motor_resistance_ohm is not None:
+            gain[0] = mouse.motor_resistance_ohm
+        actuator.gainprm = gain
+        if mouse.gear_ratio is not None:
+            actuator.gear = [gear, *actuator.gear[1:]]
+        joint = spec.joint(f"wheel_{side}")
+        if mouse.gearbox_drag_nm is not None:
+            joint.frictionloss = mouse.gearbox_drag_nm
+        if mouse.rotor_inertia_kgm2 is not None or mouse.gear_ratio is not None:
+            rotor = (joint.armature / old_gear**2 if mouse.rotor_inertia_kgm2 is None
+                     else mouse.rotor_inertia_kgm2)
+            joint.armature = rotor * gear**2
