@@ -172,6 +172,10 @@ def cmd_world_export(args) -> int:
     return 0
 
 
+CALIBRATION_MAZE_CELLS = {"classic": 16, "halfsize": 32}
+"""The maze the described mouse is built in for its constants: one of its own scale."""
+
+
 def cmd_drive(args) -> int:
     from .drive import drive
 
@@ -183,7 +187,7 @@ def cmd_drive(args) -> int:
             raise UsageError(f"--pwm values are -255..255, not {value}")
     if not 0 < args.seconds <= MAX_DRIVE_S:
         raise UsageError(f"--seconds must be within 0..{MAX_DRIVE_S:g}, not {args.seconds}")
-    output.check({"--json": args.json}, (args.maze, args.config))
+    output.check({"--json": args.json, "--csv": args.csv}, (args.maze, args.config))
     result = drive(maze, pwm, args.seconds, config, seed=args.seed)
     pose = result["pose"][-1] if result["pose"] else [float("nan")] * 3
     print(f"{args.seconds:g} s at PWM {pwm[0]}/{pwm[1]}: pose x={pose[0]:.3f} m "
@@ -191,6 +195,33 @@ def cmd_drive(args) -> int:
           f"touches {result['touches_total']}")
     if args.json:
         output.write(args.json, json.dumps(result).encode())
+    if args.csv:
+        from .calibrate import log_text
+
+        output.write(args.csv, log_text(result).encode())
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    import tomli_w
+
+    from . import calibrate, mazegen
+    from .config import read_toml
+    from .sim import Simulator
+
+    output.check({"--output": args.output}, (*args.logs, args.mouse))
+    base = _load_sim_config(args.mouse, args.world)
+    tables = read_toml(args.mouse)[0] if args.mouse else {}
+    size = CALIBRATION_MAZE_CELLS[base.scale or "classic"]
+    drivetrain = Simulator(mazegen.generate(0, size, size), base).drivetrain()
+    logs = [calibrate.read_log(path) for path in args.logs]
+    fitted = calibrate.fit(logs, drivetrain)
+    print(f"{len(logs)} logs, PWMs {', '.join(sorted({str(log.pwm[0]) for log in logs}, key=int))}")
+    print(calibrate.comparison(fitted, drivetrain))
+    text = tomli_w.dumps(calibrate.fitted_tables(fitted, tables.get("mouse", {}),
+                                                 tables.get("sim", {})))
+    output.write(args.output, text.encode())
+    print(f"wrote {args.output}: run it with --config {args.output}")
     return 0
 
 
@@ -616,8 +647,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--config", help="TOML file with a [sim] table")
     p.add_argument("--json", help="write the time series here")
+    p.add_argument("--csv", help="write a drive log here, as calibrate reads it")
     _add_world(p)
     p.set_defaults(func=cmd_drive)
+
+    p = commands.add_parser(
+        "calibrate", help="fit the motors to drive logs of the real mouse",
+        description="Fit the motors' constant K, resistance, gearbox drag and the two "
+                    "motors' factors to drive logs (CSV: t_s,pwm_left,pwm_right,"
+                    "counts_left,counts_right[,supply_v]), each a straight from rest at "
+                    "one PWM, at two PWMs at least (mousesim/calibrate.py says how); "
+                    "writes a config whose [mouse] and [sim] tables run the fitted mouse.")
+    p.add_argument("logs", nargs="+", metavar="LOG.csv")
+    p.add_argument("--mouse", help="the mouse's description, a config with [mouse] (and "
+                   "[sim]) tables: its gear ratio, encoder, mass and wheels are taken as "
+                   "they are (default: models/mouse.xml's)")
+    p.add_argument("-o", "--output", required=True, help="write the fitted config here")
+    _add_world(p)
+    p.set_defaults(func=cmd_calibrate)
     p = commands.add_parser("run", help="the whole mission: explore, return, speedrun")
     source = p.add_argument_group("maze (one of)")
     source.add_argument("--maze", type=maze_path,

@@ -159,6 +159,28 @@ class ToFConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Drivetrain:
+    """One wheel's drive as built: the motor, and what it drives on a straight."""
+
+    gear: float
+    counts_per_wheel_rev: float
+    battery_voltage: float
+    wheel_radius_m: float
+    k_v_s_per_rad: float
+    resistance_ohm: float
+    """The effective one, of the torque line."""
+    drag_nm: float
+    """The gearbox's dry friction at the wheel."""
+    damping: float
+    """The wheel joint's viscous damping (N m s/rad)."""
+    inertia_kgm2: float
+    """What the motor accelerates per wheel on a straight, at the wheel: the rotor (times
+    the gear ratio squared), the wheel, and half the mouse's mass at the tyre's radius."""
+    skid_drag_nm: float
+    """The skids' sliding friction on the floor, as a torque at each wheel."""
+
+
+@dataclass(frozen=True, kw_only=True)
 class SimConfig:
     """The simulated mouse and its imperfections. Every random draw comes from ``seed``."""
 
@@ -662,6 +684,26 @@ class Simulator:
         grip = self.config.tyre_friction * self._best_grip
         return PointMass(top_speed_mps=top, push_mps2=push / mass,
                          traction_mps2=grip * self._tyre_load_share() * gravity)
+
+    def drivetrain(self) -> Drivetrain:
+        """The left motor's constants as built, and what a straight loads each wheel with
+        (mousesim.calibrate)."""
+        m, side = self.model, 0
+        actuator, dof = self._actuators[side], self._wheel_dof[side]
+        mass = float(m.body_subtreemass[m.body("mouse").id])
+        radius = float(m.geom(self._wheel_geoms[side]).size[0])
+        wheel = m.body(f"wheel_{('left', 'right')[side]}").id
+        skid_mu = max(float(m.geom(name).friction[0]) for name in ("front_skid", "rear_skid"))
+        skid_load_n = (1 - self._tyre_load_share()) * mass * -float(m.opt.gravity[2])
+        return Drivetrain(
+            gear=self.gear, counts_per_wheel_rev=self.counts_per_wheel_rev,
+            battery_voltage=self.config.battery_voltage, wheel_radius_m=radius,
+            k_v_s_per_rad=float(m.actuator_gainprm[actuator, 1]),
+            resistance_ohm=float(m.actuator_gainprm[actuator, 0]),
+            drag_nm=float(m.dof_frictionloss[dof]), damping=float(m.dof_damping[dof]),
+            inertia_kgm2=float(m.dof_armature[dof] + m.body_inertia[wheel][1]
+                               + mass / 2 * radius**2),
+            skid_drag_nm=skid_mu * skid_load_n / 2 * radius)
 
     def _tyre_load_share(self) -> float:
         """The share of the mouse's weight its tyres carry at rest (the skids carry the

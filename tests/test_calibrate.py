@@ -1,0 +1,132 @@
+"""The motors fitted back from drive logs: three mice of known, different motors, each
+logged by drive and fitted by calibrate, and the fitted mouse run against its original."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from helpers import open_maze
+
+from mousesim import calibrate, mazegen
+from mousesim.config import read_toml
+from mousesim.drive import drive
+from mousesim.errors import InputError
+from mousesim.maze import EAST, NORTH, SOUTH, WEST, Maze
+from mousesim.mouse import MouseDescription
+from mousesim.runner import Mission, MissionConfig, RunConfig, load_config
+from mousesim.sim import SimConfig, Simulator
+
+FLOOR = open_maze(16, 16)
+LEVELS = (30, 45, 60, 75, 90, 105)
+"""From just above the dead band to about 40% duty: steps that stay clear of the posts."""
+TOLERANCE = 0.03
+MICE = {
+    "the model's, motors 4% apart": (MouseDescription(), (1.02, 0.98)),
+    "a stronger, draggier motor": (MouseDescription(
+        motor_k_v_s_per_rad=0.0041, motor_resistance_ohm=21.0, gearbox_drag_nm=9e-4),
+        (0.985, 1.015)),
+    "a lighter mouse on 30:1 from a datasheet": (MouseDescription(
+        gear_ratio=30, motor_rated_voltage_v=6, motor_no_load_rpm=21_000,
+        motor_stall_torque_nm=0.02, mass_kg=0.095), (1.0, 1.0)),
+}
+
+
+def logged(tmp_path: Path, config: SimConfig) -> list[calibrate.StepLog]:
+    logs = []
+    for pwm in LEVELS:
+        path = tmp_path / f"step{pwm}.csv"
+        path.write_text(calibrate.log_text(drive(FLOOR, (pwm, pwm), 0.7, config)))
+        logs.append(calibrate.read_log(path))
+    return logs
+
+
+@pytest.mark.parametrize("name", sorted(MICE))
+def test_drive_logs_are_fitted_back_within_three_percent(tmp_path, name):
+    mouse, factors = MICE[name]
+    truth = Simulator(FLOOR, SimConfig(mouse=mouse, motor_factors=factors)).drivetrain()
+    # what the builder knows: the gearbox, the mass; not the motor
+    known = MouseDescription(gear_ratio=mouse.gear_ratio, mass_kg=mouse.mass_kg)
+    fitted = calibrate.fit(logged(tmp_path, SimConfig(mouse=mouse, motor_factors=factors)),
+                           Simulator(FLOOR, SimConfig(mouse=known)).drivetrain())
+    assert fitted.k_v_s_per_rad == pytest.approx(truth.k_v_s_per_rad, rel=TOLERANCE)
+    assert fitted.resistance_ohm == pytest.approx(truth.resistance_ohm, rel=TOLERANCE)
+    assert fitted.drag_nm == pytest.approx(truth.drag_nm, rel=TOLERANCE)
+    mean = sum(factors) / 2
+    for got, drawn in zip(fitted.factors, factors):
+        assert got == pytest.approx(drawn / mean, rel=TOLERANCE / 3)
+
+
+def test_the_fitted_mouse_runs_as_its_original(tmp_path):
+    """drive --csv, calibrate, run --config: the same outcome and cells, times within
+    2%, on the mouse with the stronger, draggier motor."""
+    mouse, factors = MICE["a stronger, draggier motor"]
+    original = MissionConfig(mouse=mouse, sim=SimConfig(motor_factors=factors),
+                             run=RunConfig(time_limit_s=120))
+    logs = logged(tmp_path, original.sim)
+    fitted_path = tmp_path / "fitted.toml"
+    result = subprocess.run(
+        [sys.executable, "-m", "mousesim", "calibrate", *map(str, (log.path for log in logs)),
+         "-o", str(fitted_path), "--world", "ideal"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "speed per volt" in result.stdout and "bias voltage" in result.stdout
+    fitted = load_config(fitted_path, "ideal")
+    assert fitted.mouse.motor_k_v_s_per_rad == pytest.approx(0.0041, rel=TOLERANCE)
+    maze = mazegen.generate(3, 6, 6)
+    reports = [Mission(maze, MissionConfig(mouse=c.mouse, sim=c.sim, run=original.run),
+                       seed=0).run() for c in (original, fitted)]
+    a, b = reports
+    assert a["success"] and b["success"]
+    assert a["speedrun"]["path"] == b["speedrun"]["path"]
+    assert a["explore"]["cells_visited"] == b["explore"]["cells_visited"]
+    for part in ("explore", "speedrun"):
+        assert b[part]["sim_time_s"] == pytest.approx(a[part]["sim_time_s"], rel=0.02)
+
+
+def test_the_fitted_config_keeps_the_description(tmp_path):
+    base = tmp_path / "base.toml"
+    base.write_text("[sim]\nbattery_voltage = 7.4\n[mouse]\nmass_kg = 0.1\ngear_ratio = 20\n"
+                    "motor_rated_voltage_v = 6\nmotor_no_load_rpm = 16000\n"
+                    "motor_stall_torque_nm = 0.0167\n")
+    fit = calibrate.Fit(k_v_s_per_rad=0.004, resistance_ohm=20.0, drag_nm=5e-4,
+                        factors=(1.01, 0.99), tau_s=0.09, residual_rad=0.01,
+                        line_residual_rad_s=0.01)
+    tables = read_toml(base)[0]
+    out = calibrate.fitted_tables(fit, tables["mouse"], tables["sim"])
+    assert out["mouse"] == {"mass_kg": 0.1, "gear_ratio": 20, "motor_k_v_s_per_rad": 0.004,
+                            "motor_resistance_ohm": 20.0, "gearbox_drag_nm": 5e-4}
+    assert out["sim"] == {"battery_voltage": 7.4, "motor_factors": [1.01, 0.99]}
+
+
+@pytest.mark.parametrize("text, words", [
+    ("t_s,pwm_left\n0.1,50\n", "line 1: the header lacks pwm_right"),
+    ("t_s,pwm_left,pwm_right,counts_left,counts_right\n"
+     + "".join(f"{i / 500},50,50,{i},{i}\n" for i in range(30)) + "0.9,60,60,31,31\n",
+     "line 32: the PWM changes"),
+    ("t_s,pwm_left,pwm_right,counts_left,counts_right\n0.002,50,50,x,0\n",
+     "line 2: not a row of numbers"),
+    ("t_s,pwm_left,pwm_right,counts_left,counts_right\n0.002,50,50,0,0\n",
+     "1 samples: a step needs 20"),
+])
+def test_a_malformed_log_is_an_error_at_its_line(tmp_path, text, words):
+    path = tmp_path / "log.csv"
+    path.write_text(text)
+    with pytest.raises(InputError) as error:
+        calibrate.read_log(path)
+    assert words in str(error.value) and "log.csv" in str(error.value)
+
+
+def test_logs_of_a_mouse_held_by_a_wall_or_at_one_pwm_are_refused(tmp_path):
+    walled = Maze.from_cell_walls(4, 4, lambda c, d: d == NORTH and c == (0, 0) or (
+        d == WEST and c[0] == 0) or (d == EAST and c[0] == 3) or (d == SOUTH and c[1] == 0)
+        or (d == NORTH and c[1] == 3), name="walled")  # a wall across the start cell
+    drivetrain = Simulator(FLOOR).drivetrain()
+    held = []
+    for pwm in (80, 120):
+        path = tmp_path / f"held{pwm}.csv"
+        path.write_text(calibrate.log_text(drive(walled, (pwm, pwm), 2.0)))
+        held.append(calibrate.read_log(path))
+    with pytest.raises(InputError, match="stopped or pushed"):
+        calibrate.fit(held, drivetrain)
+    with pytest.raises(InputError, match="2 PWMs at least"):
+        calibrate.fit(logged(tmp_path, SimConfig())[:1], drivetrain)
