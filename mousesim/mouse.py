@@ -35,7 +35,11 @@ RANGES = {
     "motor_stall_torque_nm": (1e-5, 10.0),
     "gearbox_drag_nm": (0.0, 1.0),
     "rotor_inertia_kgm2": (0.0, 1e-4),
+    "encoder_counts_per_rev": (1, 100_000),
 }
+ENCODER_COUNTS_PER_REV = 12
+"""The model's encoders: 3 pulses per channel per motor turn (a 6-pole magnetic disc),
+both edges of both channels counted."""
 DATASHEET = ("motor_rated_voltage_v", "motor_no_load_rpm", "motor_stall_torque_nm")
 
 
@@ -77,6 +81,10 @@ class MouseDescription:
     """The motor's rotor inertia (kg m², the model: 1e-8); the wheel feels it times the
     gear ratio squared."""
 
+    encoder_counts_per_rev: int | None = None
+    """Encoder counts per motor-shaft revolution, quadrature edges counted (the model:
+    12); the firmware counts the gear ratio times these per wheel turn."""
+
     def __post_init__(self) -> None:
         check_ranges(self, {k: r for k, r in RANGES.items() if getattr(self, k) is not None})
         given = [name for name in DATASHEET if getattr(self, name) is not None]
@@ -88,6 +96,10 @@ class MouseDescription:
                       or self.motor_resistance_ohm is not None):
             raise ValueError(f"{given[0]}: give the motor by its datasheet or by "
                              "motor_k_v_s_per_rad and motor_resistance_ohm, not both")
+
+    def encoder_counts(self) -> int:
+        return (ENCODER_COUNTS_PER_REV if self.encoder_counts_per_rev is None
+                else self.encoder_counts_per_rev)
 
     @property
     def described(self) -> bool:

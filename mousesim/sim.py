@@ -214,8 +214,6 @@ class SimConfig:
     backlash_deg: float = 0.0
     """Play in each gearbox, at the wheel: the motor shaft (and its encoder) turns this
     far before the wheel follows when the drive reverses."""
-    encoder_counts_per_rev: int = 12
-    """Encoder counts per motor-shaft revolution (quadrature edges)."""
     tyre_friction: float = 1.5
     """Sliding friction coefficient of the tyres on the maze floor."""
     scale: str = ""
@@ -236,8 +234,7 @@ class SimConfig:
                             "winding_resistance_ohm": WINDING_RESISTANCE_RANGE_OHM,
                             "wheel_radius_spread": (0.0, MAX_WHEEL_RADIUS_SPREAD),
                             "gearbox_drag_spread": (0.0, MAX_DRAG_SPREAD),
-                            "backlash_deg": (0.0, MAX_BACKLASH_DEG),
-                            "encoder_counts_per_rev": (1, 100_000)})
+                            "backlash_deg": (0.0, MAX_BACKLASH_DEG)})
         ratio = self.control_period_s / self.physics_period_s
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(
@@ -314,7 +311,7 @@ class Simulator:
         self.gear = float(model.actuator_gear[self._actuators[0], 0])
         self.wheel_radius = float(model.geom("wheel_left_tyre").size[0])
         self.track = float(abs(model.body("wheel_left").pos[1] - model.body("wheel_right").pos[1]))
-        self.counts_per_wheel_rev = config.encoder_counts_per_rev * self.gear
+        self.counts_per_wheel_rev = config.mouse.encoder_counts() * self.gear
         self._counts_per_rad = self.counts_per_wheel_rev / (2 * math.pi)
         # Seeded imperfections, drawn once per run.
         drawn = tuple(

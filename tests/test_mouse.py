@@ -70,6 +70,17 @@ def test_geometry_wheels_and_track_as_described_and_the_firmware_follows():
     assert geometry.wheel_radius_m == pytest.approx(rolled, rel=0.001)
 
 
+def test_encoders_as_described_and_the_firmware_counts_them():
+    """A 7-pole disc read in quadrature (28 counts per motor turn) on 30:1: 840 counts
+    per wheel turn, for the simulator's encoders and the firmware's odometry alike; a
+    wheel turned by hand one turn reads as much."""
+    sim = sim_of(MouseDescription(encoder_counts_per_rev=28, gear_ratio=30))
+    assert sim.counts_per_wheel_rev == 840
+    assert geometry_for(sim, MAZE).counts_per_wheel_rev == 840
+    sim.data.qpos[sim._wheel_qpos[0]] += 2 * math.pi
+    assert sim.encoder_counts()[0] == 840
+
+
 def test_mass_scales_every_part_alike():
     sim = sim_of(MouseDescription(mass_kg=0.150))
     m = sim.model

@@ -10,6 +10,7 @@ from controllers.hal import Command
 from mousesim import config as cfg
 from mousesim import mazegen
 from mousesim.maze import parse_text
+from mousesim.mouse import MouseDescription
 from mousesim.sim import VL53L0X, SimConfig, Simulator, ToFConfig
 
 
@@ -128,7 +129,7 @@ def test_full_pwm_from_standstill_slips():
 
 
 def test_encoder_resolution():
-    sim = Simulator(open_maze(), SimConfig(encoder_counts_per_rev=12))
+    sim = Simulator(open_maze(), SimConfig(mouse=MouseDescription(encoder_counts_per_rev=12)))
     assert sim.counts_per_wheel_rev == 12 * 20
     sim.data.qpos[sim._wheel_qpos[0]] = 2 * math.pi * 1.5
     sim.data.qpos[sim._wheel_qpos[1]] = -2 * math.pi / 240 * 0.5

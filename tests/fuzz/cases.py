@@ -111,7 +111,9 @@ def maze_case(rng: random.Random) -> Case:
 TABLE_KEYS = {
     "run": ["time_limit_s", "button_delay_s"],
     "sim": ["physics_period_s", "control_period_s", "battery_voltage", "motor_mismatch",
-            "encoder_counts_per_rev", "tyre_friction", "scale"],
+            "tyre_friction", "scale"],
+    "mouse": ["mass_kg", "wheel_diameter_m", "track_m", "gear_ratio",
+              "encoder_counts_per_rev", "motor_no_load_rpm"],
     "sim.tof": ["sensors", "front_part", "side_part", "noise_scale", "bias_mm",
                 "dropout_probability", "rays"],
     "firmware": ["strategy", "base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "wall_kp",
