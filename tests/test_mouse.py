@@ -8,6 +8,7 @@ import pytest
 from helpers import encoder_distance, open_maze
 
 from controllers.hal import PWM_MAX, Command
+from mousesim import maze as mazes
 from mousesim import mazegen, world
 from mousesim.config import ConfigError
 from mousesim.mouse import RPM_TO_RAD_S, MouseDescription
@@ -140,6 +141,22 @@ def test_a_mouse_that_cannot_be_built_is_an_error_at_its_line(tmp_path, text, li
         load_config(path)
     assert f"line {line}" in str(error.value) and words in str(error.value)
     assert "mouse.toml" in str(error.value)
+
+
+@pytest.mark.parametrize("example, maze", [
+    ("mouse-classic.toml", "AAMC15Maze"), ("mouse-fast.toml", "AAMC15Maze"),
+    ("mouse-halfsize.toml", "taiwan2017hef")])
+def test_each_example_mouse_completes_a_contest_maze(example, maze):
+    """In the contest world: success, no touch, an exact map, a shortest speedrun; the
+    fast mouse's straights faster than the model's top speed."""
+    contest = mazes.load(mazes.find(maze))
+    config = load_config(EXAMPLES / example, "contest")
+    report = Mission(contest, config, seed=0).run()
+    assert report["success"], report["failure"]
+    assert report["touches"] == 0 and report["wall_map_errors"] == 0
+    assert len(report["speedrun"]["path"]) - 1 == contest.shortest_path_length()
+    if example == "mouse-fast.toml":
+        assert report["speedrun"]["max_speed_mps"] > 0.8
 
 
 def test_a_described_mouse_completes_a_contest_maze():
