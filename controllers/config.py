@@ -163,6 +163,13 @@ WALL_HEADING_MIN_RANGINGS = 4
 """Fresh rangings of one stretch of wall needed to fit its slope."""
 WALL_HEADING_MIN_SPAN_CELLS = 0.4
 """How long (in cells) a stretch of wall the rangings span must be to fit its slope."""
+GYRO_CALIBRATION_S = 0.5
+"""With a gyro, the mouse stands still this long at power-on to measure its offset."""
+GYRO_STILL_S = 0.1
+"""Encoders unchanged this long: the mouse stands still, and the gyro reads its offset
+(the first samples of a stop are left out: the body still rocks on its tyres)."""
+GYRO_PRIOR_SAMPLES = 250
+"""How many samples of a still period weigh as much as the offset measured before it."""
 LATERAL_LIMIT_CELLS = 0.2
 """No real lateral offset is larger than this (in cells): a ranging beyond it is of a
 post or an opening. A single-wall ranging is trusted within half of it."""
@@ -266,6 +273,8 @@ class Geometry:
     """The front ToF's ranging period, as its timing budget is set (VL53L0X 33 ms)."""
     side_ranging_s: float = 0.025
     """The side ToFs' ranging period (VL6180X 25 ms)."""
+    has_gyro: bool = False
+    """A gyro on the yaw axis: the heading is its rate's integral, not the encoders'."""
 
 
 @dataclass(frozen=True, kw_only=True)

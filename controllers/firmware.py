@@ -38,6 +38,7 @@ from .config import (
     FIRST_PERIOD_S,
     FRONT_MARK_RANGINGS,
     FRONT_MARK_SPAN_CELLS,
+    GYRO_CALIBRATION_S,
     MM_PER_M,
     PASS_WALL_SHARE,
     SIDE_WALL_SHARE,
@@ -178,6 +179,11 @@ class MouseFirmware:
 
     def loop(self, readings: Readings) -> Command:
         dt = self._read(readings)
+        if (self._first_loop and self.config.geometry.has_gyro
+                and self.odometry.t < GYRO_CALIBRATION_S):
+            # still at power-on while the gyro's offset is measured, as builders do
+            self._oled = (self.state, "gyro: still")
+            return Command(oled=self._oled)
         if self._first_loop:
             self._first_loop = False
             self._log_walls(readings, at_centre=True)

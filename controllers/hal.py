@@ -39,6 +39,9 @@ class Readings(NamedTuple):
     positive forward)."""
     button: bool = False
     """SW41, the speedrun button: True while pressed."""
+    gyro_mdps: int | None = None
+    """The yaw rate from the gyro, as its driver reports it: whole millidegrees per
+    second, anticlockwise (a multiple of the part's resolution); None without one."""
 
 
 class _CommandFields(NamedTuple):

@@ -20,7 +20,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from .config import LATERAL_DEAD_RECKON_CELLS, LATERAL_LIMIT_CELLS, Geometry
+from .config import (
+    GYRO_PRIOR_SAMPLES,
+    GYRO_STILL_S,
+    LATERAL_DEAD_RECKON_CELLS,
+    LATERAL_LIMIT_CELLS,
+    Geometry,
+)
 from .hal import Readings
 from .wallmap import DELTAS, Cell
 
@@ -55,10 +61,13 @@ class Odometry:
         self.lateral = LateralEstimate(LATERAL_LIMIT_CELLS * geometry.cell_m,
                                        LATERAL_DEAD_RECKON_CELLS * geometry.cell_m,
                                        self.heading_error)
+        self.gyro = GyroRate() if geometry.has_gyro else None
+        """The gyro's rate, if the mouse has one: the heading follows it."""
 
     def update(self, readings: Readings) -> None:
-        """New readings: the time, and the counts, whose difference turns the mouse."""
-        self.t = readings.t_ms / MS_PER_S
+        """New readings: the time, and the counts, whose difference turns the mouse (or,
+        with a gyro, its rate)."""
+        last_t, self.t = self.t, readings.t_ms / MS_PER_S
         left_scale, right_scale = self._count_scale
         if left_scale == right_scale:  # wheels of one size (the common case): counts as read
             encoders = readings.encoders
@@ -67,7 +76,11 @@ class Odometry:
         d_left = encoders[0] - self.encoders[0]
         d_right = encoders[1] - self.encoders[1]
         theta = self.theta
-        self.theta = theta + (d_right - d_left) / 2 / self.counts_per_rad
+        if self.gyro is not None and readings.gyro_mdps is not None:
+            rate = self.gyro.rate(readings.gyro_mdps, self.t - last_t, not (d_left or d_right))
+            self.theta = theta + rate * (self.t - last_t)
+        else:
+            self.theta = theta + (d_right - d_left) / 2 / self.counts_per_rad
         self.encoders = encoders
         if self.lateral.offset_m is not None:
             self.x_m, self.y_m = self._across(self.lateral.offset_m)
@@ -139,6 +152,37 @@ class Odometry:
     def turned(self, turn: int) -> None:
         """A turn ended: 1 right, 2 around, 3 left (quarter turns clockwise)."""
         self.heading = (self.heading + turn) % 4
+
+
+class GyroRate:
+    """The gyro's yaw rate less its zero-rate offset. The offset is what it reads while
+    the mouse stands still (the encoders unchanged for GYRO_STILL_S): each still
+    period's mean, weighed by its samples against GYRO_PRIOR_SAMPLES for the offset
+    measured before it."""
+
+    def __init__(self):
+        self.offset_mdps: float | None = None
+        self._still_s = 0.0
+        self._sum, self._samples = 0.0, 0
+        self._before: float | None = None
+        """The offset as measured before this still period."""
+
+    def rate(self, reading_mdps: int, dt: float, still: bool) -> float:
+        """The yaw rate (rad/s, anticlockwise) from a reading ``dt`` after the last."""
+        if not still:
+            self._still_s, self._sum, self._samples = 0.0, 0.0, 0
+            self._before = self.offset_mdps
+        else:
+            self._still_s += dt
+            if self._still_s >= GYRO_STILL_S:
+                self._sum += reading_mdps
+                self._samples += 1
+                mean = self._sum / self._samples
+                self.offset_mdps = mean if self._before is None else (
+                    (mean * self._samples + self._before * GYRO_PRIOR_SAMPLES)
+                    / (self._samples + GYRO_PRIOR_SAMPLES))
+        offset = self.offset_mdps or 0.0
+        return (reading_mdps - offset) * math.pi / 180_000
 
 
 class LateralEstimate:

@@ -36,7 +36,14 @@ RANGES = {
     "gearbox_drag_nm": (0.0, 1.0),
     "rotor_inertia_kgm2": (0.0, 1e-4),
     "encoder_counts_per_rev": (1, 100_000),
+    "gyro_noise_mdps_rthz": (0.0, 1000.0),
+    "gyro_bias_dps": (0.0, 100.0),
+    "gyro_bias_walk_dps_rts": (0.0, 10.0),
+    "gyro_lsb_mdps": (0.1, 10_000.0),
 }
+GYRO_DEFAULTS = {"gyro_noise_mdps_rthz": 2.8, "gyro_bias_dps": 0.5,
+                 "gyro_bias_walk_dps_rts": 0.005, "gyro_lsb_mdps": 70.0}
+"""A described gyro's figures not given: an ST LSM6DSV at +-2000 dps (mousesim/gyro.py)."""
 ENCODER_COUNTS_PER_REV = 12
 """The model's encoders: 3 pulses per channel per motor turn (a 6-pole magnetic disc),
 both edges of both channels counted."""
@@ -85,6 +92,19 @@ class MouseDescription:
     """Encoder counts per motor-shaft revolution, quadrature edges counted (the model:
     12); the firmware counts the gear ratio times these per wheel turn."""
 
+    gyro: bool | None = None
+    """A gyro on the yaw axis (the model has none): the firmware then turns by it."""
+    gyro_noise_mdps_rthz: float | None = None
+    """Its rate noise density (mdps/sqrt(Hz); default 2.8, the LSM6DSV's typical)."""
+    gyro_bias_dps: float | None = None
+    """Its zero-rate offset at power-on lies within +- this (dps; default 0.5, an
+    assumption of this order for the class): the firmware measures it at rest."""
+    gyro_bias_walk_dps_rts: float | None = None
+    """How the offset wanders afterwards, a random walk (dps per sqrt(s); default
+    0.005)."""
+    gyro_lsb_mdps: float | None = None
+    """Its resolution (mdps per count; default 70, +-2000 dps full scale)."""
+
     def __post_init__(self) -> None:
         check_ranges(self, {k: r for k, r in RANGES.items() if getattr(self, k) is not None})
         given = [name for name in DATASHEET if getattr(self, name) is not None]
@@ -96,6 +116,11 @@ class MouseDescription:
                       or self.motor_resistance_ohm is not None):
             raise ValueError(f"{given[0]}: give the motor by its datasheet or by "
                              "motor_k_v_s_per_rad and motor_resistance_ohm, not both")
+
+    def gyro_figure(self, name: str) -> float:
+        """A gyro field, or its default (GYRO_DEFAULTS) when not given."""
+        value = getattr(self, name)
+        return GYRO_DEFAULTS[name] if value is None else value
 
     def encoder_counts(self) -> int:
         return (ENCODER_COUNTS_PER_REV if self.encoder_counts_per_rev is None

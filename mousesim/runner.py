@@ -151,6 +151,7 @@ def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> G
         side_sensor_y_m=float(side[1]),
         front_ranging_s=sim.config.tof.part("front").update_period_s,
         side_ranging_s=sim.config.tof.part("left").update_period_s,
+        has_gyro=sim.gyro is not None,
     )
 
 

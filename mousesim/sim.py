@@ -24,6 +24,7 @@ from controllers.config import check_ranges
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .bound import PointMass
+from .gyro import Gyro
 from .maze import Maze
 from .mouse import MouseDescription
 from .world import TOF_SENSORS, WALL_GROUP, MazeBuild, MazeScale, World, build, motor_torque_factor
@@ -91,6 +92,7 @@ WHEEL_CALIBRATION_ERROR = 0.0002
 counts curves by 0.5 mm per 0.01% of difference, and a ruler reads the drift to a few
 millimetres."""
 DRIVETRAIN_STREAM = 0x64726976
+GYRO_STREAM = 0x6779726F
 SETTLE_S = 0.3
 """How long a copy of the world is left to settle before its contact forces are read."""
 """Seeds the drivetrain's draws apart from the motors' and the sensors': setting a
@@ -342,6 +344,16 @@ class Simulator:
         self._mouse_body = model.body("mouse").id
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
         self._root_dof = int(model.joint("mouse_root").dofadr[0])
+        mouse = config.mouse
+        self.gyro = None if not mouse.gyro else Gyro(
+            noise_mdps_rthz=mouse.gyro_figure("gyro_noise_mdps_rthz"),
+            bias_dps=mouse.gyro_figure("gyro_bias_dps"),
+            bias_walk_dps_rts=mouse.gyro_figure("gyro_bias_walk_dps_rts"),
+            lsb_mdps=mouse.gyro_figure("gyro_lsb_mdps"), period_s=config.control_period_s,
+            rng=np.random.default_rng([seed, GYRO_STREAM]))
+        """The yaw-rate part, if the mouse has one; its draws are its own."""
+        self._gyro_mdps: int | None = None
+        self._read_gyro()
         self._wall_geoms = frozenset(np.flatnonzero(model.geom_group == WALL_GROUP).tolist())
         """The walls and posts, which the mouse touches."""
         self._ray_groups = np.zeros(6, dtype=np.uint8)
@@ -439,6 +451,7 @@ class Simulator:
         self._check_warnings()
         self._count_touch()
         self._update_tof()
+        self._read_gyro()
         return self.readings()
 
     def _supply(self, pwm: tuple[int, int]) -> float:
@@ -469,7 +482,13 @@ class Simulator:
             tof_mm=dict(self._tof_mm),
             encoders=self.encoder_counts(),
             button=t < self.button_until_s,
+            gyro_mdps=self._gyro_mdps,
         )
+
+    def _read_gyro(self) -> None:
+        """The gyro's sample of this control period (once: readings() draws nothing)."""
+        if self.gyro is not None:
+            self._gyro_mdps = self.gyro.read(float(self.data.qvel[self._root_dof + 5]))
 
     def encoder_counts(self) -> tuple[int, int]:
         """Quadrature counts of each wheel: the motor shaft's angle at the encoder's
