@@ -163,6 +163,14 @@ WALL_HEADING_MIN_RANGINGS = 4
 """Fresh rangings of one stretch of wall needed to fit its slope."""
 WALL_HEADING_MIN_SPAN_CELLS = 0.4
 """How long (in cells) a stretch of wall the rangings span must be to fit its slope."""
+TOF_SILENT_S = 1.5
+"""The time over which the share of control periods with a ToF ranging is averaged
+(from none at power-on). In a maze some wall comes within a part's reach every cell
+or two (the front part's is over a metre): 1.5 s is half a metre of driving."""
+TOF_SILENT_SHARE = 0.1
+"""Below this share the parts see nothing: a mouse in a maze has a wall in reach most
+of the time; a blind one ranges only a wall it is pressed against, or a crosstalk
+return (its reading held for under 1% of the periods)."""
 GYRO_CALIBRATION_S = 0.5
 """With a gyro, the mouse stands still this long at power-on to measure its offset."""
 GYRO_STILL_S = 0.1

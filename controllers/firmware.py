@@ -44,6 +44,8 @@ from .config import (
     SIDE_WALL_SHARE,
     STALL_COUNTS,
     STALL_S,
+    TOF_SILENT_S,
+    TOF_SILENT_SHARE,
     WALL_AHEAD_AGREE_CELLS,
     WALL_AHEAD_MARGIN_CELLS,
     WALL_AHEAD_RANGINGS,
@@ -59,6 +61,7 @@ from .hal import (
     EXPLORE,
     FAILED,
     IDLE,
+    NO_RANGING_MM,
     PHASES,
     RACE,
     RETURN,
@@ -148,6 +151,9 @@ class MouseFirmware:
         """Turning to face the start heading before waiting for SW41."""
         self._last_t: float | None = None
         self._first_loop = True
+        self._ranged_share = 0.0
+        """The share of recent control periods in which some ToF part ranged something."""
+        self._ranged_t = 0.0
         self._oled: tuple[str, ...] = ()
         self._oled_key: tuple | None = None
         """What the OLED lines were made of, last time."""
@@ -198,6 +204,7 @@ class MouseFirmware:
         left, right = self.motion.update(readings, dt)
         if self.phase in STALL_WATCHED_PHASES:
             self._watch_for_stall(left, right, dt)
+            self._watch_for_rangings(readings)
         if self.motion.idle:
             self._after_moves()
         # 5. OLED
@@ -444,6 +451,20 @@ class MouseFirmware:
         key = wall_key(cell, direction)
         if key not in self._doubted:
             self._doubtful[key] = (cell, direction)
+
+    def _watch_for_rangings(self, readings: Readings) -> None:
+        """A mouse whose ToF parts range almost nothing while it explores or races (none
+        connected, or all pointing at the floor or the sky: a crosstalk return now and
+        then) cannot see a wall: once the share of control periods with a ranging,
+        averaged over TOF_SILENT_S, falls below TOF_SILENT_SHARE, it stops, reporting NO
+        TOF, rather than feeling its way by the stall watch."""
+        ranged = any(mm not in NO_RANGING_MM for mm in readings.tof_mm.values())
+        t = self.odometry.t
+        share = min(1.0, (t - self._ranged_t) / TOF_SILENT_S)
+        self._ranged_t = t
+        self._ranged_share += share * (ranged - self._ranged_share)
+        if t > TOF_SILENT_S and self._ranged_share < TOF_SILENT_SHARE:
+            self._fail("NO TOF")
 
     def _start_stall_window(self, counts: tuple[int, int]) -> None:
         self._stall_since, self._stall_counts = self.odometry.t, counts

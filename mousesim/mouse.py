@@ -36,6 +36,11 @@ RANGES = {
     "gearbox_drag_nm": (0.0, 1.0),
     "rotor_inertia_kgm2": (0.0, 1e-4),
     "encoder_counts_per_rev": (1, 100_000),
+    "front_sensor_x_m": (0.0, 0.2),
+    "side_sensor_x_m": (-0.1, 0.2),
+    "side_sensor_y_m": (0.0, 0.1),
+    "sensor_z_m": (-0.01, 0.1),
+    "sensor_tilt_deg": (-90.0, 90.0),
     "gyro_noise_mdps_rthz": (0.0, 1000.0),
     "gyro_bias_dps": (0.0, 100.0),
     "gyro_bias_walk_dps_rts": (0.0, 10.0),
@@ -92,6 +97,18 @@ class MouseDescription:
     """Encoder counts per motor-shaft revolution, quadrature edges counted (the model:
     12); the firmware counts the gear ratio times these per wheel turn."""
 
+    front_sensor_x_m: float | None = None
+    """The front ToF ahead of the axle (the model: 0.060 m, on the nose)."""
+    side_sensor_x_m: float | None = None
+    """The side ToFs ahead of the axle (the model: 0.034 m); they look straight out."""
+    side_sensor_y_m: float | None = None
+    """The side ToFs off the centre line, mirrored (the model: 0.028 m)."""
+    sensor_z_m: float | None = None
+    """The ToFs' height above the axle (the model: 0.012 m)."""
+    sensor_tilt_deg: float | None = None
+    """Every ToF's beam tilted down by this (the model: 0, level). Tilted far enough
+    down the beams meet the floor, which the parts do not range (a real part's floor
+    return is too faint at grazing incidence): they see nothing."""
     gyro: bool | None = None
     """A gyro on the yaw axis (the model has none): the firmware then turns by it."""
     gyro_noise_mdps_rthz: float | None = None
@@ -140,6 +157,7 @@ def describe(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
         return
     _wheels(spec, mouse)
     _motors(spec, mouse)
+    _sensors(spec, mouse)
     if mouse.mass_kg is not None:
         bodies = [b for b in spec.bodies if b.name != "world"]
         factor = mouse.mass_kg / sum(b.mass for b in bodies)
@@ -190,6 +208,41 @@ def _wheels(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
             qpos = np.array(key.qpos)
             qpos[2] += rise
             key.qpos = qpos
+
+
+SENSOR_INSET_M = 0.005
+"""A ToF may sit this far inside the chassis's outline (the model's side parts sit 2 mm
+in, behind their windows); deeper, its beam starts inside the body."""
+SENSOR_DIRECTIONS = {"front": (1.0, 0.0), "left": (0.0, 1.0), "right": (0.0, -1.0),
+                     "front_left": (math.sqrt(0.5), math.sqrt(0.5)),
+                     "front_right": (math.sqrt(0.5), -math.sqrt(0.5))}
+"""Each ToF's beam in the body's frame (x ahead, y left), level."""
+
+
+def _sensors(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
+    chassis = spec.geom("chassis_collision")
+    front = float(chassis.pos[0] + chassis.size[0])
+    half_width = abs(float(chassis.pos[1])) + float(chassis.size[1])
+    if mouse.front_sensor_x_m is not None and mouse.front_sensor_x_m < front - SENSOR_INSET_M:
+        raise ValueError(f"front_sensor_x_m: {mouse.front_sensor_x_m * 1000:g} mm is inside "
+                         f"the body, whose nose is {front * 1000:g} mm ahead of the axle")
+    if mouse.side_sensor_y_m is not None and mouse.side_sensor_y_m < half_width - SENSOR_INSET_M:
+        raise ValueError(f"side_sensor_y_m: {mouse.side_sensor_y_m * 1000:g} mm is inside "
+                         f"the body, {2 * half_width * 1000:g} mm wide")
+    for name, (dx, dy) in SENSOR_DIRECTIONS.items():
+        site = spec.site(f"tof_{name}")
+        x, y, z = (float(v) for v in site.pos)
+        if name == "front" and mouse.front_sensor_x_m is not None:
+            x = mouse.front_sensor_x_m
+        if name in ("left", "right"):
+            x = x if mouse.side_sensor_x_m is None else mouse.side_sensor_x_m
+            y = y if mouse.side_sensor_y_m is None else math.copysign(mouse.side_sensor_y_m, y)
+        z = z if mouse.sensor_z_m is None else mouse.sensor_z_m
+        site.pos = [x, y, z]
+        if mouse.sensor_tilt_deg is not None:
+            tilt = math.radians(mouse.sensor_tilt_deg)
+            site.alt.type = mujoco.mjtOrientation.mjORIENTATION_ZAXIS  # the beam: site's +z
+            site.alt.zaxis = [dx * math.cos(tilt), dy * math.cos(tilt), -math.sin(tilt)]
 
 
 def _motors(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:

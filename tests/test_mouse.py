@@ -128,6 +128,8 @@ def test_a_gear_ratio_alone_keeps_the_motor_and_its_rotor():
     ("[mouse]\nwheel_width_m = 0.008\ntrack_m = 0.05\n", 3, "inside the body"),
     ("[sim]\nscale = 'halfsize'\n[mouse]\ntrack_m = 0.05\n", None, None),  # fits the small body
     ("[mouse]\nmotor_no_load_rpm = 16000\n", 2, "needs motor_rated_voltage_v"),
+    ("[mouse]\nfront_sensor_x_m = 0.03\n", 2, "inside the body"),
+    ("[mouse]\nside_sensor_y_m = 0.01\n", 2, "inside the body"),
     ("[mouse]\nmotor_k_v_s_per_rad = 0.004\nmotor_rated_voltage_v = 6\n"
      "motor_no_load_rpm = 16000\nmotor_stall_torque_nm = 0.02\n", 3, "not both"),
 ])
@@ -170,3 +172,27 @@ def test_a_described_mouse_completes_a_contest_maze():
     assert len(report["speedrun"]["path"]) - 1 == maze.shortest_path_length()
     assert report["touches"] == 0 and report["wall_map_errors"] == 0
     assert math.isclose(Simulator(maze, MissionConfig(mouse=mouse).sim).wheel_radius, 0.02)
+
+
+def test_sensors_where_described_and_the_firmware_reads_them_there():
+    mouse = MouseDescription(front_sensor_x_m=0.064, side_sensor_x_m=0.020,
+                             side_sensor_y_m=0.031, sensor_z_m=0.020, sensor_tilt_deg=5.0)
+    sim = sim_of(mouse)
+    m = sim.model
+    assert m.site_pos[m.site("tof_front").id] == pytest.approx([0.064, 0, 0.020])
+    assert m.site_pos[m.site("tof_right").id] == pytest.approx([0.020, -0.031, 0.020])
+    beam = sim.data.site_xmat[m.site("tof_left").id].reshape(3, 3)[:, 2]
+    assert beam[2] == pytest.approx(-math.sin(math.radians(5)))  # tilted down
+    geometry = geometry_for(sim, MAZE)
+    assert (geometry.front_sensor_x_m, geometry.side_sensor_x_m, geometry.side_sensor_y_m) == (
+        pytest.approx(0.064), pytest.approx(0.020), pytest.approx(0.031))
+
+
+def test_sensors_that_see_only_the_floor_end_the_run_cleanly():
+    """Tilted 80 degrees down, every beam meets the floor within 5 mm ahead of its part,
+    which the parts do not range: the firmware stops, NO TOF, within seconds."""
+    maze = mazes.load(mazes.find("AAMC15Maze"))
+    report = Mission(maze, MissionConfig(mouse=MouseDescription(sensor_tilt_deg=80)),
+                     seed=0).run()
+    assert report["failure"] == "firmware: NO TOF (during the explore)"
+    assert report["sim_time_s"] < 10
