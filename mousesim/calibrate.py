@@ -109,7 +109,7 @@ def read_log(path: str | Path) -> StepLog:
     if np.any(np.diff(data[:, 0]) <= 0):
         raise InputError(path, None, "the times do not increase")
     return StepLog(path=str(path), t_s=data[:, 0] - data[0, 0] + (data[1, 0] - data[0, 0]),
-                   pwm=pwm, counts=data[:, 3:5] - 0.0,
+                   pwm=pwm, counts=data[:, 3:5],
                    supply_v=data[:, 5] if data.shape[1] > 5 else None)
 
 
