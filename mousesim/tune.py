@@ -46,12 +46,14 @@ Storage: an Optuna journal file by default (no server; several processes can
 share it; a killed study resumes where it stopped). An RDB URL
 (``postgresql://user:password@host/db``) lets workers on several machines share
 one study; there, a worker that dies is noticed by its missing heartbeat and
-its trial is run again.
+its trial is run again (one killed before its first heartbeat, before its
+parameters were drawn, is failed once it is older than the grace period).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import hashlib
 import json
 import multiprocessing
@@ -105,7 +107,9 @@ ERROR_ATTR = "error"
 FINISHED = (TrialState.COMPLETE, TrialState.PRUNED)
 """Trials that count toward ``trials``: a pruned trial ran until it could not win."""
 HEARTBEAT_S = 10
-"""RDB storage: a worker's heartbeat, and (times three) when a silent worker is dead."""
+"""RDB storage: a worker's heartbeat, and (times GRACE_HEARTBEATS) when a silent worker
+is dead."""
+GRACE_HEARTBEATS = 3
 MAX_CONFIG_CHARS = 120
 """How much of a base config a mismatch message quotes."""
 POLL_S = 1.0
@@ -323,14 +327,19 @@ def _run_missions(trial, maze_list, setup, base, on_mission):
     return values[0] if single_score else values
 
 
+def is_rdb(url: str | None) -> bool:
+    """The storage is a database server's (a URL), not a journal file."""
+    return bool(url and "://" in url)
+
+
 def storage_for(url: str | None, default_path: Path) -> optuna.storages.BaseStorage:
     """A journal file (path or ``journal:PATH``) or an RDB storage with a heartbeat."""
-    if url and "://" in url:
+    if is_rdb(url):
         with warnings.catch_warnings():  # the heartbeat is experimental in Optuna
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)
             return _rdb_storage(url, heartbeat_interval=HEARTBEAT_S,
-                                grace_period=3 * HEARTBEAT_S,
+                                grace_period=GRACE_HEARTBEATS * HEARTBEAT_S,
                                 heartbeat_stale_trial_callback=retry)
     path = Path(url.removeprefix("journal:")) if url else default_path
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -353,7 +362,7 @@ def _rdb_storage(url: str, **options) -> optuna.storages.RDBStorage:
 
 def storage_problem(url: str | None) -> str | None:
     """Why the study's storage cannot be opened, or None (an RDB URL is connected to)."""
-    if not (url and "://" in url):
+    if not is_rdb(url):
         return None
     try:
         _rdb_storage(url)
@@ -427,6 +436,8 @@ def open_study(files: Sequence[Path], *, storage: str | None, study_name: str,
         study_name=study_name, storage=storage_for(storage, default_path), load_if_exists=True,
         directions=[OBJECTIVES[name] for name in objectives])
     check_setup(study, setup)  # objectives included, so the directions are the study's
+    if is_rdb(storage):  # a journal has no heartbeat: a dead worker is told by no one
+        fail_abandoned_trials(study)
     with warnings.catch_warnings():  # an experimental API: the dashboard reads it
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         study.set_metric_names(list(objectives))
@@ -434,6 +445,20 @@ def open_study(files: Sequence[Path], *, storage: str | None, study_name: str,
         defaults = {name: getattr(base.firmware, name) for name in SEARCH_SPACE}
         study.enqueue_trial(defaults, user_attrs={DEFAULTS_ATTR: True}, skip_if_exists=True)
     return study, setup
+
+
+def fail_abandoned_trials(study: optuna.Study) -> None:
+    """Fail the trials that a worker killed between making them and their first
+    heartbeat left running: Optuna's stale check sees only trials with a heartbeat.
+    A live worker draws a trial's parameters at once, so one still without any after
+    the grace period is dead."""
+    cutoff = datetime.datetime.now() - datetime.timedelta(seconds=GRACE_HEARTBEATS * HEARTBEAT_S)
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        if not trial.params and trial.datetime_start and trial.datetime_start < cutoff:
+            try:
+                study._storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL)
+            except optuna.exceptions.UpdateFinishedTrialError:
+                pass  # another worker failed it first
 
 
 def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | None = None,

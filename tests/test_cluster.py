@@ -90,6 +90,27 @@ def test_two_tune_workers_share_a_postgresql_study_and_survive_a_kill(tmp_path, 
                       default_path=tmp_path / "unused.journal")
 
 
+def test_a_trial_left_before_its_first_heartbeat_is_failed_on_resuming(tmp_path, monkeypatch):
+    """A worker killed between making a trial and drawing its parameters leaves it
+    running with no heartbeat, which Optuna's stale check never fails."""
+    with postgres_server() as url:
+        maze = _maze_files(tmp_path, (7,))
+        base = load_config(None)
+
+        def open_it():
+            return tune.open_study(maze, storage=url, study_name="s", base=base, seeds=(0,),
+                                   objectives=("score",), default_path=tmp_path / "j")[0]
+
+        monkeypatch.setattr(tune, "HEARTBEAT_S", 1)
+        study = open_it()
+        abandoned = optuna.load_study(study_name="s", storage=url).ask()  # no heartbeat
+        open_it()  # younger than the grace period: it may be a live worker's
+        assert study.trials[abandoned.number].state == optuna.trial.TrialState.RUNNING
+        time.sleep(tune.GRACE_HEARTBEATS * tune.HEARTBEAT_S + 1)
+        open_it()
+        assert study.trials[abandoned.number].state == optuna.trial.TrialState.FAIL
+
+
 RACE_ROUNDS = 8
 RACERS = 3
 OPEN_AT_ONCE = """
