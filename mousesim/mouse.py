@@ -110,7 +110,8 @@ class MouseDescription:
     down the beams meet the floor, which the parts do not range (a real part's floor
     return is too faint at grazing incidence): they see nothing."""
     gyro: bool | None = None
-    """A gyro on the yaw axis (the model has none): the firmware then turns by it."""
+    """A gyro on the yaw axis: the firmware then turns by it (None: the classic mouse
+    has none, the half-size mouse has one; false takes it off)."""
     gyro_noise_mdps_rthz: float | None = None
     """Its rate noise density (mdps/sqrt(Hz); default 2.8, the LSM6DSV's typical)."""
     gyro_bias_dps: float | None = None

@@ -345,7 +345,8 @@ class Simulator:
         self._root_qpos = int(model.joint("mouse_root").qposadr[0])
         self._root_dof = int(model.joint("mouse_root").dofadr[0])
         mouse = config.mouse
-        self.gyro = None if not mouse.gyro else Gyro(
+        has_gyro = world.scale.gyro if mouse.gyro is None else mouse.gyro
+        self.gyro = None if not has_gyro else Gyro(
             noise_mdps_rthz=mouse.gyro_figure("gyro_noise_mdps_rthz"),
             bias_dps=mouse.gyro_figure("gyro_bias_dps"),
             bias_walk_dps_rts=mouse.gyro_figure("gyro_bias_walk_dps_rts"),

@@ -40,14 +40,16 @@ class MazeScale:
     chassis_front_m: float | None = None
     """How far ahead of the axle the chassis (and the front ToF on its nose) reaches;
     None: as models/mouse.xml, scaled."""
+    gyro: bool = False
+    """The mouse carries a yaw-rate gyro unless ``[mouse] gyro`` says otherwise."""
 
 
 CLASSIC = MazeScale(name="classic", cell=0.180, wall_thickness=0.012, wall_height=0.050,
                     mouse_scale=1.0)
 # A half-size mouse: the classic one at half the length (8 mm wheels, 37 mm track), with
-# a shorter nose (models/README.md says why).
+# a shorter nose and a gyro (models/README.md says why).
 HALF_SIZE = MazeScale(name="halfsize", cell=0.090, wall_thickness=0.006, wall_height=0.025,
-                      mouse_scale=0.5, chassis_front_m=0.024)
+                      mouse_scale=0.5, chassis_front_m=0.024, gyro=True)
 SCALES = {s.name: s for s in (CLASSIC, HALF_SIZE)}
 
 

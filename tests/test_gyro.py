@@ -59,6 +59,15 @@ def test_without_a_gyro_there_is_no_reading():
     assert not geometry_for(sim, sim.maze).has_gyro
 
 
+def test_the_half_size_mouse_has_one_unless_told_not_to():
+    half_size = open_maze(32, 32)
+    sim = Simulator(half_size)
+    assert sim.scale.name == "halfsize" and sim.readings().gyro_mdps is not None
+    assert geometry_for(sim, sim.maze).has_gyro
+    without = Simulator(half_size, SimConfig(mouse=MouseDescription(gyro=False)))
+    assert without.gyro is None and not geometry_for(without, without.maze).has_gyro
+
+
 def test_the_offset_is_measured_standing_still_and_taken_out():
     gyro = GyroRate()
     for _ in range(round(GYRO_STILL_S / PERIOD_S) + 200):
