@@ -52,6 +52,7 @@ parameters were drawn, is failed once it is older than the grace period).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import hashlib
@@ -455,10 +456,9 @@ def fail_abandoned_trials(study: optuna.Study) -> None:
     cutoff = datetime.datetime.now() - datetime.timedelta(seconds=GRACE_HEARTBEATS * HEARTBEAT_S)
     for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         if not trial.params and trial.datetime_start and trial.datetime_start < cutoff:
-            try:
+            # another worker may have failed it first
+            with contextlib.suppress(optuna.exceptions.UpdateFinishedTrialError):
                 study._storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL)
-            except optuna.exceptions.UpdateFinishedTrialError:
-                pass  # another worker failed it first
 
 
 def tune(files: Sequence[Path], trials: int, *, jobs: int = 1, storage: str | None = None,
