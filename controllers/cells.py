@@ -229,7 +229,7 @@ class CellDriver:
     # -- the loop ------------------------------------------------------------------------
 
     def loop(self, readings: Readings) -> Command:
-        self.readings = readings
+        readings = self.readings = self.sensing.square(readings)
         self.odometry.update(readings)
         self.sensing.update(readings)
         t = self.odometry.t

@@ -56,6 +56,10 @@ are well inside it. A pair further off has a ranging of a post, or of a wall bey
 opening, and says nothing sure about the offset."""
 
 TOF_HALF_CONE_RAD = math.radians(12.5)
+STRAIGHT_OUT_RAD = math.pi / 2
+"""A side sensor looking square to the heading."""
+BEAM_ANGLE_SNAP_RAD = 1e-9
+"""A beam this close to square (a model's rounding) is square."""
 """Half the ToF parts' field of view (VL53L0X and VL6180X datasheets: 25 degrees). The
 part reports the light-weighted distance of all its cone meets: a cone's edge on a side
 wall reads shorter than the wall ahead."""
@@ -277,6 +281,8 @@ class Geometry:
     side_sensor_x_m: float = 0.034
     side_sensor_y_m: float = 0.028
     """Side ToF sensors off the centre line."""
+    side_sensor_angle_rad: float = STRAIGHT_OUT_RAD
+    """The side ToFs' beams off the heading, mirrored (straight out: a right angle)."""
     front_ranging_s: float = 0.033
     """The front ToF's ranging period, as its timing budget is set (VL53L0X 33 ms)."""
     side_ranging_s: float = 0.025

@@ -184,6 +184,7 @@ class MouseFirmware:
     # -- the loop ----------------------------------------------------------------
 
     def loop(self, readings: Readings) -> Command:
+        readings = self.sensing.square(readings)
         dt = self._read(readings)
         if (self._first_loop and self.config.geometry.has_gyro
                 and self.odometry.t < GYRO_CALIBRATION_S):

@@ -41,6 +41,7 @@ from .config import (
     NO_READING_MM,
     POST_CLEARANCE_CELLS,
     SIDE_WALL_SHARE,
+    STRAIGHT_OUT_RAD,
     TOF_HALF_CONE_RAD,
     TOF_HOLD_MARGIN_S,
     UNKNOWN_LATERAL_CELLS,
@@ -91,7 +92,6 @@ class WallSensing:
     def __init__(self, config: FirmwareConfig):
         g = config.geometry
         self.cell_m = g.cell_m
-        self.side_sensor_x_m = g.side_sensor_x_m
         self.side_hold_s = g.side_ranging_s + TOF_HOLD_MARGIN_S
         """How long a side reading must last to be surely of a new ranging."""
         self._hold_s = {FRONT: g.front_ranging_s + TOF_HOLD_MARGIN_S,
@@ -101,7 +101,14 @@ class WallSensing:
         cell_mm = g.cell_m * MM_PER_M
         half_passage_mm = (g.cell_m - g.wall_thickness_m) / 2 * MM_PER_M
         self.side_nominal_mm = half_passage_mm - g.side_sensor_y_m * MM_PER_M
-        """A side reading on the centre line."""
+        """A side reading on the centre line (square to the wall)."""
+        self._side_angled = g.side_sensor_angle_rad != STRAIGHT_OUT_RAD
+        self._side_sine = math.sin(g.side_sensor_angle_rad)
+        self.side_sensor_x_m = g.side_sensor_x_m
+        """Where the side beams meet the walls, ahead of the axle, on the centre line."""
+        if self._side_angled:
+            self.side_sensor_x_m += (self.side_nominal_mm / MM_PER_M
+                                     / math.tan(g.side_sensor_angle_rad))
         self.side_wall_mm = self.side_nominal_mm + cell_mm / 2
         """Side readings below this are of a wall of this cell."""
         self.side_centering_mm = self.side_nominal_mm + cell_mm / 4
@@ -152,6 +159,20 @@ class WallSensing:
         self._seen_now: dict[int, bool | None] = {FRONT: None, LEFT: None, RIGHT: None}
         """Of each sensor, this period's reading as a vote: None while it is an opening
         not yet confirmed."""
+
+    def square(self, readings: Readings) -> Readings:
+        """The readings with each side ranging of a beam that looks ahead as the
+        distance square to the wall it meets (the mouse taken as facing along the
+        corridor: facing a little towards a wall, the wall reads nearer than it is,
+        which the centering turns away from), so that every threshold holds for it."""
+        if not self._side_angled:
+            return readings
+        tof = dict(readings.tof_mm)
+        for name in ("left", "right"):
+            mm = tof.get(name)
+            if mm is not None and mm not in NO_RANGING_MM:
+                tof[name] = round(mm * self._side_sine)
+        return readings._replace(tof_mm=tof)
 
     def update(self, readings: Readings) -> None:
         tof = readings.tof_mm

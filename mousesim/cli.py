@@ -16,6 +16,8 @@ from . import maze as mazes
 from . import mazegen, output, signals
 from .errors import InputError
 
+CONFIG_HELP = ("TOML file with [run], [sim], [sim.tof], [sim.maze], [mouse], [firmware] and "
+               "[halfsize] tables (see the README)")
 MAX_DRIVE_S = 3600.0
 """Longest open-loop drive: an hour of simulated time."""
 MAX_RRD_RATE_HZ = 1000.0
@@ -674,7 +676,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the simulation's imperfections)")
     p.add_argument("--size", type=parse_size, default=(16, 16), help="with --seed: 16, 32 or WxH")
     p.add_argument("--strategy", help="as-raced, revised or proven (default: proven)")
-    p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--json", help="write the run report here")
     p.add_argument("--time-limit", type=float, help="simulated seconds (default 600)")
     p.add_argument("--rrd", help="write a Rerun recording of the run here")
@@ -705,7 +707,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--maze", required=True, type=maze_path,
                    help="a maze file (.txt, .num, .maz) or a bundled maze's name")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulation's imperfections")
-    p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--walls", choices=("sensed", "truth"), default="sensed",
                    help="answer wall queries from the mouse's ToF sensors (default) or "
                         "from the maze file")
@@ -727,7 +729,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the missions on this Dask cluster instead (pip install "
                         "'mousesim[cluster]'); --jobs is not used then")
     p.add_argument("--seed", type=int, default=0, help="seed of every run's imperfections")
-    p.add_argument("--config", help="TOML file with [run], [sim] and [firmware] tables")
+    p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--time-limit", type=float, help="simulated seconds per run (default 600)")
     p.add_argument("--json", help="write the summary and every run report here")
     p.add_argument("--csv", help="write one row per run here")

@@ -39,6 +39,10 @@ RANGES = {
     "front_sensor_x_m": (0.0, 0.2),
     "side_sensor_x_m": (-0.1, 0.2),
     "side_sensor_y_m": (0.0, 0.1),
+    "side_sensor_angle_deg": (30.0, 90.0),
+    "diagonal_sensor_x_m": (-0.1, 0.2),
+    "diagonal_sensor_y_m": (0.0, 0.1),
+    "diagonal_sensor_angle_deg": (10.0, 80.0),
     "sensor_z_m": (-0.01, 0.1),
     "sensor_tilt_deg": (-90.0, 90.0),
     "gyro_noise_mdps_rthz": (0.0, 1000.0),
@@ -103,6 +107,19 @@ class MouseDescription:
     """The side ToFs ahead of the axle (the model: 0.034 m); they look straight out."""
     side_sensor_y_m: float | None = None
     """The side ToFs off the centre line, mirrored (the model: 0.028 m)."""
+    side_sensor_angle_deg: float | None = None
+    """The side ToFs' beams off the heading, mirrored (degrees; the model: 90, straight
+    out). Less looks ahead, as many mice's side sensors do: the firmware reads each
+    side ranging as the distance square to the wall, and the wall where the beam
+    meets it, ahead of the sensor."""
+    diagonal_sensor_x_m: float | None = None
+    """The diagonal pair (``front_left``, ``front_right``: carried only when
+    ``[sim.tof] sensors`` lists them) ahead of the axle (the model: 0.052 m). The
+    firmware does not read them; the recording and mms programs do."""
+    diagonal_sensor_y_m: float | None = None
+    """The diagonal pair off the centre line, mirrored (the model: 0.020 m)."""
+    diagonal_sensor_angle_deg: float | None = None
+    """The diagonal pair's beams off the heading, mirrored (degrees; the model: 45)."""
     sensor_z_m: float | None = None
     """The ToFs' height above the axle (the model: 0.012 m)."""
     sensor_tilt_deg: float | None = None
@@ -214,10 +231,11 @@ def _wheels(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
 SENSOR_INSET_M = 0.005
 """A ToF may sit this far inside the chassis's outline (the model's side parts sit 2 mm
 in, behind their windows); deeper, its beam starts inside the body."""
-SENSOR_DIRECTIONS = {"front": (1.0, 0.0), "left": (0.0, 1.0), "right": (0.0, -1.0),
-                     "front_left": (math.sqrt(0.5), math.sqrt(0.5)),
-                     "front_right": (math.sqrt(0.5), -math.sqrt(0.5))}
-"""Each ToF's beam in the body's frame (x ahead, y left), level."""
+SENSOR_ANGLES_DEG = {"front": 0.0, "left": 90.0, "right": -90.0, "front_left": 45.0,
+                     "front_right": -45.0}
+"""Each ToF's beam in the model, level, in degrees anticlockwise from ahead."""
+DIRECTION_DIGITS = 15
+"""A beam's direction rounded so: a right angle's cosine is 0, not 6e-17."""
 
 
 def _sensors(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
@@ -230,20 +248,26 @@ def _sensors(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
     if mouse.side_sensor_y_m is not None and mouse.side_sensor_y_m < half_width - SENSOR_INSET_M:
         raise ValueError(f"side_sensor_y_m: {mouse.side_sensor_y_m * 1000:g} mm is inside "
                          f"the body, {2 * half_width * 1000:g} mm wide")
-    for name, (dx, dy) in SENSOR_DIRECTIONS.items():
+    for name, model_angle in SENSOR_ANGLES_DEG.items():
         site = spec.site(f"tof_{name}")
         x, y, z = (float(v) for v in site.pos)
-        if name == "front" and mouse.front_sensor_x_m is not None:
-            x = mouse.front_sensor_x_m
-        if name in ("left", "right"):
-            x = x if mouse.side_sensor_x_m is None else mouse.side_sensor_x_m
-            y = y if mouse.side_sensor_y_m is None else math.copysign(mouse.side_sensor_y_m, y)
+        pair = {"left": "side", "right": "side", "front_left": "diagonal",
+                "front_right": "diagonal"}.get(name)
+        given_x = mouse.front_sensor_x_m if pair is None else getattr(mouse, f"{pair}_sensor_x_m")
+        given_y = None if pair is None else getattr(mouse, f"{pair}_sensor_y_m")
+        given_angle = None if pair is None else getattr(mouse, f"{pair}_sensor_angle_deg")
+        x = x if given_x is None else given_x
+        y = y if given_y is None else math.copysign(given_y, y)
         z = z if mouse.sensor_z_m is None else mouse.sensor_z_m
         site.pos = [x, y, z]
-        if mouse.sensor_tilt_deg is not None:
-            tilt = math.radians(mouse.sensor_tilt_deg)
+        if mouse.sensor_tilt_deg is not None or given_angle is not None:
+            tilt = math.radians(mouse.sensor_tilt_deg or 0.0)
+            angle = math.radians(model_angle if given_angle is None
+                                 else math.copysign(given_angle, model_angle))
             site.alt.type = mujoco.mjtOrientation.mjORIENTATION_ZAXIS  # the beam: site's +z
-            site.alt.zaxis = [dx * math.cos(tilt), dy * math.cos(tilt), -math.sin(tilt)]
+            site.alt.zaxis = [round(v, DIRECTION_DIGITS) for v in (
+                math.cos(angle) * math.cos(tilt), math.sin(angle) * math.cos(tilt),
+                -math.sin(tilt))]
 
 
 def _motors(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:

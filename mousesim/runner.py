@@ -148,7 +148,7 @@ def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> G
         wheel_radius_ratio=sim.calibrated_wheel_ratio,
         track_m=sim.track, counts_per_wheel_rev=sim.counts_per_wheel_rev,
         front_sensor_x_m=float(front[0]), side_sensor_x_m=float(side[0]),
-        side_sensor_y_m=float(side[1]),
+        side_sensor_y_m=float(side[1]), side_sensor_angle_rad=sim.side_beam_angle(),
         front_ranging_s=sim.config.tof.part("front").update_period_s,
         side_ranging_s=sim.config.tof.part("left").update_period_s,
         has_gyro=sim.gyro is not None,

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from controllers.config import check_ranges
+from controllers.config import BEAM_ANGLE_SNAP_RAD, STRAIGHT_OUT_RAD, check_ranges
 from controllers.hal import PWM_MAX, TOF_OUT_OF_RANGE_MM, Command, Readings
 
 from .bound import PointMass
@@ -680,6 +680,14 @@ class Simulator:
     def true_tof_m(self) -> dict[str, float]:
         """The true distances behind the last readings (m, inf for no hit)."""
         return dict(self._tof_true_m)
+
+    def side_beam_angle(self) -> float:
+        """The left ToF's beam (its site's +z axis in the mouse's frame) off the
+        heading, level (rad); square to it within BEAM_ANGLE_SNAP_RAD is exactly that."""
+        beam = np.empty(9)
+        mujoco.mju_quat2Mat(beam, self.model.site("tof_left").quat)
+        angle = math.atan2(beam[5], beam[2])  # the third column: x, y at [2], [5]
+        return STRAIGHT_OUT_RAD if abs(angle - STRAIGHT_OUT_RAD) < BEAM_ANGLE_SNAP_RAD else angle
 
     def point_mass(self) -> PointMass:
         """What this mouse's physics allows a point mass racing it (mousesim.bound): the

@@ -1,19 +1,24 @@
 """The builder's own mouse: a [mouse] description changes the built model as stated, the
 firmware follows it, and the model's own values rebuild today's model exactly."""
 
+import dataclasses
 import math
 from pathlib import Path
 
+import mujoco
+import numpy as np
 import pytest
 from helpers import encoder_distance, open_maze
 
+from controllers.config import FirmwareConfig
 from controllers.hal import PWM_MAX, Command
+from controllers.sensing import WallSensing
 from mousesim import maze as mazes
 from mousesim import mazegen, world
 from mousesim.config import ConfigError
 from mousesim.mouse import RPM_TO_RAD_S, MouseDescription
 from mousesim.runner import Mission, MissionConfig, RunConfig, geometry_for, load_config
-from mousesim.sim import SimConfig, Simulator
+from mousesim.sim import SimConfig, Simulator, ToFConfig
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 MAZE = mazegen.generate(2, 6, 6)
@@ -196,3 +201,55 @@ def test_sensors_that_see_only_the_floor_end_the_run_cleanly():
                      seed=0).run()
     assert report["failure"] == "firmware: NO TOF (during the explore)"
     assert report["sim_time_s"] < 10
+
+
+def _beam(sim: Simulator, name: str) -> list[float]:
+    """A ToF's beam (its site's +z) in the mouse's frame."""
+    frame = np.empty(9)
+    mujoco.mju_quat2Mat(frame, sim.model.site(f"tof_{name}").quat)
+    return [frame[2], frame[5], frame[8]]
+
+
+def test_side_and_diagonal_beams_at_the_described_angles_and_places():
+    mouse = MouseDescription(side_sensor_angle_deg=60, diagonal_sensor_x_m=0.050,
+                             diagonal_sensor_y_m=0.022, diagonal_sensor_angle_deg=30)
+    sim = sim_of(mouse, tof=ToFConfig(sensors=("front", "left", "right", "front_left",
+                                                "front_right")))
+    a60, a30 = math.radians(60), math.radians(30)
+    assert _beam(sim, "left") == pytest.approx([math.cos(a60), math.sin(a60), 0])
+    assert _beam(sim, "right") == pytest.approx([math.cos(a60), -math.sin(a60), 0])
+    assert _beam(sim, "front_left") == pytest.approx([math.cos(a30), math.sin(a30), 0])
+    assert _beam(sim, "front_right") == pytest.approx([math.cos(a30), -math.sin(a30), 0])
+    m = sim.model
+    assert m.site_pos[m.site("tof_front_right").id] == pytest.approx([0.050, -0.022, 0.012])
+    assert geometry_for(sim, MAZE).side_sensor_angle_rad == pytest.approx(a60)
+    assert geometry_for(sim_of(MouseDescription()), MAZE).side_sensor_angle_rad == math.pi / 2
+
+
+def test_side_beams_that_look_ahead_are_read_as_the_distance_square_to_the_wall():
+    """At the start, between the start cell's west wall and its east wall, a beam 60
+    degrees off the heading travels 1 / sin 60 of the way across; the firmware reads it
+    back as the square distance, the one its thresholds are for."""
+    sim = sim_of(MouseDescription(side_sensor_angle_deg=60), maze=open_maze(4, 4),
+                 tof=ToFConfig(noise_scale=0.0))
+    across_mm = (sim.scale.cell - sim.scale.wall_thickness) / 2 * 1000 - 28.0
+    raw = sim.readings()
+    assert raw.tof_mm["left"] == pytest.approx(across_mm / math.sin(math.radians(60)), abs=1.5)
+    config = FirmwareConfig(geometry=geometry_for(sim, sim.maze))
+    sensing = WallSensing(config)
+    squared = sensing.square(raw)
+    assert squared.tof_mm["left"] == pytest.approx(sensing.side_nominal_mm, abs=1.5)
+    assert squared.tof_mm["front"] == raw.tof_mm["front"]
+    # where the beam meets the wall: ahead of the sensor by the square distance / tan 60
+    assert sensing.side_sensor_x_m == pytest.approx(
+        0.034 + sensing.side_nominal_mm / 1000 / math.tan(math.radians(60)))
+
+
+def test_a_mouse_whose_side_beams_look_ahead_completes_a_contest_maze():
+    maze = mazes.load(mazes.find("AAMC15Maze"))
+    config = dataclasses.replace(load_config(None, "contest"),
+                                 mouse=MouseDescription(side_sensor_angle_deg=60))
+    report = Mission(maze, config, seed=0).run()
+    assert report["success"], report["failure"]
+    assert report["touches"] == 0 and report["wall_map_errors"] == 0
+    assert len(report["speedrun"]["path"]) - 1 == maze.shortest_path_length()
