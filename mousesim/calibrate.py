@@ -10,7 +10,7 @@ per sample::
 time since the step began (s), the PWM of each motor (-255..255), each encoder's
 counts since the start, and the battery's voltage if the mouse measures it (else
 the description's nominal voltage is taken). ``drive --csv`` writes the same
-format from the simulated mouse.
+format from the simulated mouse, and prints its path's length and its turns.
 
 Each wheel of each log is fitted to a first-order step: the wheel's angle
 ``w (t - tau (1 - exp(-t / tau)))``, which gives its steady speed ``w`` and the time
@@ -22,9 +22,14 @@ floor: the description's skids are taken out). The time constant is
 ``J / ((G K)² / R + c)``, with ``J`` what the motor accelerates on a straight (the
 rotor, the wheel, half the mouse at the tyre): it gives the effective resistance R.
 
+A measured straight (its length along its path) gives the rolling radius: the
+length over the wheels' mean angle. Spins on the spot of a counted number of turns
+give the track: the wheels' arcs, at that rolling radius, over the turns' angle.
+Both logs take any PWMs (a pushed straight reads PWM 0).
+
 What it needs from the description, and cannot fit: the gear ratio, the encoder's
-counts, the mass and the rotor's inertia (behind ``J``), the wheel's size. What it
-cannot tell apart: the gearbox's drag from the skids' (it takes the description's
+counts, the mass and the rotor's inertia (behind ``J``), the wheel's size unless a
+straight gives it. What it cannot tell apart: the gearbox's drag from the skids' (it takes the description's
 skids as they are), and a motor's constant from its share of the battery's voltage
 (a motor factor and K are one slope per wheel; the pair's mean is K).
 """
@@ -50,6 +55,11 @@ TAU_RANGE_S = (0.005, 2.0)
 TAU_CANDIDATES = 600
 """Time constants tried, spaced evenly in their logarithm over TAU_RANGE_S."""
 MIN_ROWS = 20
+MIN_COUNT_ROWS = 2
+"""A straight's or a spin's log: its first and last counts."""
+MAX_RADIUS_FACTOR = 1.5
+"""A rolling radius further than this factor from the described wheel's is a mistake
+(the length in mm, the counts of another encoder)."""
 MIN_LEVELS = 2
 MAX_STEP_RESIDUAL_RAD = 0.1
 """A wheel further than this (rms) from a first-order step was stopped or pushed (a
@@ -68,8 +78,9 @@ class StepLog:
     supply_v: np.ndarray | None
 
 
-def read_log(path: str | Path) -> StepLog:
-    """A drive log; a malformed one is an error naming the file and line."""
+def _read_table(path: str | Path, min_rows: int) -> np.ndarray:
+    """A drive log's rows (its COLUMNS, then SUPPLY if it has one); a malformed one is an
+    error naming the file and line."""
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.reader(f))
@@ -93,24 +104,82 @@ def read_log(path: str | Path) -> StepLog:
         except (ValueError, IndexError):
             raise InputError(path, f"line {number}", "not a row of numbers for "
                              f"{','.join(wanted)}: {','.join(row)}") from None
-    if len(values) < MIN_ROWS:
-        raise InputError(path, None, f"{len(values)} samples: a step needs {MIN_ROWS} at least")
+    if len(values) < min_rows:
+        raise InputError(path, None, f"{len(values)} samples: the log needs {min_rows} at "
+                         "least")
     data = np.array(values)
+    for number, row in enumerate(data, start=2):
+        if not np.all(np.isfinite(row)):
+            raise InputError(path, f"line {number}", "a value that is not a finite number")
+    if np.any(np.diff(data[:, 0]) <= 0):
+        raise InputError(path, None, "the times do not increase")
+    return data
+
+
+def read_log(path: str | Path) -> StepLog:
+    """A motors' step log; a malformed one is an error naming the file and line."""
+    data = _read_table(path, MIN_ROWS)
     pwm = (int(data[0, 1]), int(data[0, 2]))
     for number, row in enumerate(data, start=2):
         if (row[1], row[2]) != pwm:
             raise InputError(path, f"line {number}", "the PWM changes: a log is one step "
                              "from rest at one PWM")
-        if not np.all(np.isfinite(row)):
-            raise InputError(path, f"line {number}", "a value that is not a finite number")
     if not (0 < pwm[0] <= PWM_MAX and 0 < pwm[1] <= PWM_MAX):
         raise InputError(path, "line 2", f"PWM {pwm[0]}/{pwm[1]}: the fit takes straights "
                          "forwards, both PWMs within 1..255")
-    if np.any(np.diff(data[:, 0]) <= 0):
-        raise InputError(path, None, "the times do not increase")
     return StepLog(path=str(path), t_s=data[:, 0] - data[0, 0] + (data[1, 0] - data[0, 0]),
                    pwm=pwm, counts=data[:, 3:5],
                    supply_v=data[:, 5] if data.shape[1] > 5 else None)
+
+
+def read_counts(path: str | Path) -> tuple[float, float]:
+    """The counts each encoder gained over a log (a measured straight or spin, at any
+    PWMs, driven or pushed)."""
+    data = _read_table(path, MIN_COUNT_ROWS)
+    return float(data[-1, 3] - data[0, 3]), float(data[-1, 4] - data[0, 4])
+
+
+@dataclass(frozen=True)
+class Rolling:
+    """The wheels as a measured straight and spin show them."""
+
+    rolling_radius_m: float | None
+    """From a straight of known length: its length over the wheels' mean angle."""
+    track_m: float | None
+    """From spins of a counted number of turns: the wheels' arcs over the turns' angle
+    (the track the tyres' contact patches spin on)."""
+
+
+def fit_rolling(straight: tuple[str, float] | None, spin: tuple[str, float] | None,
+                drivetrain: Drivetrain, rolling_radius_m: float) -> Rolling:
+    """The rolling radius from ``straight`` (a log and the metres its mouse went, along
+    its path) and the track from ``spin`` (a log and the turns its mouse spun on the
+    spot), by the straight's rolling radius if there is one, else ``rolling_radius_m``
+    (the description's)."""
+    per_rad = 2 * math.pi / drivetrain.counts_per_wheel_rev
+    radius = None
+    if straight is not None:
+        path, metres = straight
+        left, right = read_counts(path)
+        mean_rad = (left + right) / 2 * per_rad
+        if mean_rad <= 0 or metres <= 0:
+            raise InputError(path, None, f"{metres:g} m for {left:g} and {right:g} counts: a "
+                             "straight goes forwards, its length measured along it")
+        radius = metres / mean_rad
+        if abs(math.log(radius / rolling_radius_m)) > math.log(MAX_RADIUS_FACTOR):
+            raise InputError(path, None, f"a rolling radius of {radius * 1000:.2f} mm, the "
+                             f"described wheel's is {rolling_radius_m * 1000:.2f}: are the "
+                             "length and the encoder's counts right?")
+    track = None
+    if spin is not None:
+        path, turns = spin
+        left, right = read_counts(path)
+        if turns <= 0 or left * right >= 0:
+            raise InputError(path, None, f"{turns:g} turns for {left:g} and {right:g} counts: "
+                             "a spin on the spot turns the wheels opposite ways")
+        arcs_m = (abs(left) + abs(right)) * per_rad * (radius or rolling_radius_m)
+        track = arcs_m / (2 * math.pi * turns)
+    return Rolling(rolling_radius_m=radius, track_m=track)
 
 
 def log_text(result: dict) -> str:
@@ -229,14 +298,33 @@ def comparison(result: Fit, drivetrain: Drivetrain) -> str:
                        "rad/s of steady speed off its line in the voltage"])
 
 
-def fitted_tables(result: Fit, mouse: dict, sim: dict) -> dict:
+def rolling_comparison(rolling: Rolling, rolling_radius_m: float, track_m: float) -> str:
+    """The straight's and the spin's figures beside the described mouse's, for people."""
+    lines = []
+    if rolling.rolling_radius_m is not None:
+        per_turn_mm = rolling.rolling_radius_m * 2 * math.pi * 1000
+        lines.append(f"rolling radius {rolling.rolling_radius_m * 1000:.3f} mm (described "
+                     f"{rolling_radius_m * 1000:.3f}): {per_turn_mm:.2f} mm of floor per "
+                     "wheel turn")
+    if rolling.track_m is not None:
+        lines.append(f"track {rolling.track_m * 1000:.2f} mm (described {track_m * 1000:.2f})")
+    return "\n".join(lines)
+
+
+def fitted_tables(result: Fit, mouse: dict, sim: dict, rolling: Rolling | None = None,
+                  wheel_radius_m: float | None = None) -> dict:
     """The config tables of the fitted mouse: the description's, with its motor as fitted
-    (by K and R) and the two motors' factors."""
+    (by K and R) and the two motors' factors; with ``rolling``, its wheels' diameter
+    (``wheel_radius_m``: the tyre that rolls as measured) and its track."""
     motor = {key: value for key, value in mouse.items()
              if key not in ("motor_rated_voltage_v", "motor_no_load_rpm",
                             "motor_stall_torque_nm")}
     motor.update(motor_k_v_s_per_rad=round(result.k_v_s_per_rad, 7),
                  motor_resistance_ohm=round(result.resistance_ohm, 4),
                  gearbox_drag_nm=round(result.drag_nm, 8))
+    if wheel_radius_m is not None:
+        motor["wheel_diameter_m"] = round(2 * wheel_radius_m, 7)
+    if rolling is not None and rolling.track_m is not None:
+        motor["track_m"] = round(rolling.track_m, 7)
     return {"sim": {**sim, "motor_factors": [round(f, 5) for f in result.factors]},
             "mouse": motor}

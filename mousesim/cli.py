@@ -8,7 +8,9 @@ interrupted.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -194,7 +196,8 @@ def cmd_drive(args) -> int:
     pose = result["pose"][-1] if result["pose"] else [float("nan")] * 3
     print(f"{args.seconds:g} s at PWM {pwm[0]}/{pwm[1]}: pose x={pose[0]:.3f} m "
           f"y={pose[1]:.3f} m yaw={pose[2]:.3f} rad, encoders {result['encoders'][-1]}, "
-          f"touches {result['touches_total']}")
+          f"touches {result['touches_total']}; path {result['path_m']:.4f} m, turned "
+          f"{result['turns']:+.3f} turns")
     if args.json:
         output.write(args.json, json.dumps(result).encode())
     if args.csv:
@@ -209,22 +212,48 @@ def cmd_calibrate(args) -> int:
 
     from . import calibrate, mazegen
     from .config import read_toml
+    from .runner import rolling_radius, wheel_radius_rolling
     from .sim import Simulator
 
-    output.check({"--output": args.output}, (*args.logs, args.mouse))
+    measured = [given[0] for given in (args.straight, args.spin) if given]
+    output.check({"--output": args.output}, (*args.logs, *measured, args.mouse))
     base = _load_sim_config(args.mouse, args.world)
     tables = read_toml(args.mouse)[0] if args.mouse else {}
     size = CALIBRATION_MAZE_CELLS[base.scale or "classic"]
-    drivetrain = Simulator(mazegen.generate(0, size, size), base).drivetrain()
+    sim = Simulator(mazegen.generate(0, size, size), base)
+    drivetrain = sim.drivetrain()
     logs = [calibrate.read_log(path) for path in args.logs]
+    rolling = calibrate.fit_rolling(_measured(args.straight, "--straight", "METRES"),
+                                    _measured(args.spin, "--spin", "TURNS"),
+                                    drivetrain, rolling_radius(sim))
+    wheel_radius = None
+    if rolling.rolling_radius_m is not None:
+        wheel_radius = wheel_radius_rolling(rolling.rolling_radius_m, sim.scale)
+        drivetrain = dataclasses.replace(drivetrain, wheel_radius_m=wheel_radius)
     fitted = calibrate.fit(logs, drivetrain)
     print(f"{len(logs)} logs, PWMs {', '.join(sorted({str(log.pwm[0]) for log in logs}, key=int))}")
     print(calibrate.comparison(fitted, drivetrain))
+    if rolling.rolling_radius_m is not None or rolling.track_m is not None:
+        print(calibrate.rolling_comparison(rolling, rolling_radius(sim), sim.track))
     text = tomli_w.dumps(calibrate.fitted_tables(fitted, tables.get("mouse", {}),
-                                                 tables.get("sim", {})))
+                                                 tables.get("sim", {}), rolling, wheel_radius))
     output.write(args.output, text.encode())
     print(f"wrote {args.output}: run it with --config {args.output}")
     return 0
+
+
+def _measured(given: list[str] | None, option: str, unit: str) -> tuple[str, float] | None:
+    """A log and the figure measured with it (``option LOG.csv UNIT``), or None."""
+    if given is None:
+        return None
+    path, figure = given
+    try:
+        value = float(figure)
+    except ValueError:
+        raise UsageError(f"{option} LOG.csv {unit}: {figure!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f"{option} LOG.csv {unit}: {unit} must be above 0, not {figure}")
+    return path, value
 
 
 def _mission_maze(args) -> mazes.Maze:
@@ -659,11 +688,18 @@ def build_parser() -> argparse.ArgumentParser:
                     "motors' factors to drive logs (CSV: t_s,pwm_left,pwm_right,"
                     "counts_left,counts_right[,supply_v]), each a straight from rest at "
                     "one PWM, at two PWMs at least (mousesim/calibrate.py says how); "
+                    "with --straight and --spin, the rolling radius and the track too; "
                     "writes a config whose [mouse] and [sim] tables run the fitted mouse.")
     p.add_argument("logs", nargs="+", metavar="LOG.csv")
     p.add_argument("--mouse", help="the mouse's description, a config with [mouse] (and "
                    "[sim]) tables: its gear ratio, encoder, mass and wheels are taken as "
                    "they are (default: models/mouse.xml's)")
+    p.add_argument("--straight", nargs=2, metavar=("LOG.csv", "METRES"),
+                   help="a log of the mouse driven or pushed along a straight, and its "
+                        "length measured along its path: fits the rolling radius")
+    p.add_argument("--spin", nargs=2, metavar=("LOG.csv", "TURNS"),
+                   help="a log of the mouse spun on the spot, and the turns counted: "
+                        "fits the track")
     p.add_argument("-o", "--output", required=True, help="write the fitted config here")
     _add_world(p)
     p.set_defaults(func=cmd_calibrate)

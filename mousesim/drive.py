@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from controllers.hal import Command
 
 from .maze import Maze
@@ -47,5 +49,16 @@ def drive(maze: Maze, pwm: tuple[int, int], seconds: float, config: SimConfig | 
         "wheel_radius_m": [float(sim.model.geom(f"wheel_{side}_tyre").size[0])
                            for side in ("left", "right")],
         "touches_total": sim.touches,
+        **_path_and_turns(series["pose"]),
         **series,
     }
+
+
+def _path_and_turns(pose: list[list[float]]) -> dict:
+    """How far the mouse went along its path (m) and how far it turned (whole turns,
+    anticlockwise): what a builder measures of a straight and counts of a spin."""
+    if not pose:
+        return {"path_m": 0.0, "turns": 0.0}
+    xy, yaw = np.array(pose)[:, :2], np.unwrap(np.array(pose)[:, 2])
+    return {"path_m": float(np.sum(np.hypot(*np.diff(xy, axis=0).T))),
+            "turns": float((yaw[-1] - yaw[0]) / (2 * np.pi))}

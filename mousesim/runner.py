@@ -29,6 +29,7 @@ from . import bound, signals
 from .maze import Maze
 from .mouse import MouseDescription
 from .sim import PhysicsWarning, SimConfig, Simulator
+from .world import MazeScale, model_wheel_radius
 from .worlds import DEFAULT_WORLD, world_tables
 
 MAX_TIME_LIMIT_S = 86_400.0
@@ -162,9 +163,17 @@ def rolling_radius(sim: Simulator) -> float:
     factor = ROLLING_RADIUS_FACTOR.get(sim.scale.name, 1.0)
     if sim.config.mouse.wheel_diameter_m is None:
         return sim.wheel_radius * factor
-    from .world import model_wheel_radius
+    return sim.wheel_radius - _tyre_creep_m(sim.scale)
 
-    return sim.wheel_radius - model_wheel_radius(sim.scale) * (1 - factor)
+
+def wheel_radius_rolling(rolling_radius_m: float, scale: MazeScale) -> float:
+    """The tyre radius of a described wheel that rolls at ``rolling_radius_m`` (the
+    inverse of :func:`rolling_radius`)."""
+    return rolling_radius_m + _tyre_creep_m(scale)
+
+
+def _tyre_creep_m(scale: MazeScale) -> float:
+    return model_wheel_radius(scale) * (1 - ROLLING_RADIUS_FACTOR.get(scale.name, 1.0))
 
 
 def wall_map_errors(belief, maze: Maze, visited) -> int:

@@ -14,7 +14,14 @@ from mousesim.drive import drive
 from mousesim.errors import InputError
 from mousesim.maze import EAST, NORTH, SOUTH, WEST, Maze
 from mousesim.mouse import MouseDescription
-from mousesim.runner import Mission, MissionConfig, RunConfig, load_config
+from mousesim.runner import (
+    Mission,
+    MissionConfig,
+    RunConfig,
+    load_config,
+    rolling_radius,
+    wheel_radius_rolling,
+)
 from mousesim.sim import SimConfig, Simulator
 
 FLOOR = open_maze(16, 16)
@@ -64,14 +71,24 @@ def test_the_fitted_mouse_runs_as_its_original(tmp_path):
     original = MissionConfig(mouse=mouse, sim=SimConfig(motor_factors=factors),
                              run=RunConfig(time_limit_s=120))
     logs = logged(tmp_path, original.sim)
+    measured = []
+    for option, pwm, seconds, figure in (("--straight", (60, 60), 2.0, "path_m"),
+                                         ("--spin", (-50, 50), 5.0, "turns")):
+        result = drive(FLOOR, pwm, seconds, original.sim)
+        path = tmp_path / f"{option[2:]}.csv"
+        path.write_text(calibrate.log_text(result))
+        measured += [option, str(path), str(result[figure])]
     fitted_path = tmp_path / "fitted.toml"
     result = subprocess.run(
         [sys.executable, "-m", "mousesim", "calibrate", *map(str, (log.path for log in logs)),
-         "-o", str(fitted_path), "--world", "ideal"], capture_output=True, text=True)
+         *measured, "-o", str(fitted_path), "--world", "ideal"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert "speed per volt" in result.stdout and "bias voltage" in result.stdout
+    assert "rolling radius" in result.stdout and "track" in result.stdout
     fitted = load_config(fitted_path, "ideal")
     assert fitted.mouse.motor_k_v_s_per_rad == pytest.approx(0.0041, rel=TOLERANCE)
+    assert fitted.mouse.wheel_diameter_m == pytest.approx(0.032, rel=0.002)
+    assert fitted.mouse.track_m == pytest.approx(0.074, rel=0.005)
     maze = mazegen.generate(3, 6, 6)
     reports = [Mission(maze, MissionConfig(mouse=c.mouse, sim=c.sim, run=original.run),
                        seed=0).run() for c in (original, fitted)]
@@ -81,6 +98,47 @@ def test_the_fitted_mouse_runs_as_its_original(tmp_path):
     assert a["explore"]["cells_visited"] == b["explore"]["cells_visited"]
     for part in ("explore", "speedrun"):
         assert b[part]["sim_time_s"] == pytest.approx(a[part]["sim_time_s"], rel=0.02)
+
+
+def test_a_measured_straight_and_spin_fit_the_wheels_and_the_track(tmp_path):
+    """A mouse on 36 mm wheels on an 80 mm track, described as callipers and a ruler
+    guessed (35.5 mm, 78 mm): drive's straight (its path's length) and spin (its turns)
+    fitted back to the wheels that roll as the original's and to its track, and the
+    fitted mouse's model built so."""
+    truth = MouseDescription(wheel_diameter_m=0.036, track_m=0.080, wheel_width_m=0.008)
+    guess = MouseDescription(wheel_diameter_m=0.0355, track_m=0.078, wheel_width_m=0.008)
+    config = SimConfig(mouse=truth, motor_factors=(1.02, 0.98))  # it curves a little
+    straight, spin = drive(FLOOR, (60, 60), 2.0, config), drive(FLOOR, (-50, 50), 5.0, config)
+    paths = {}
+    for name, result in (("straight", straight), ("spin", spin)):
+        paths[name] = tmp_path / f"{name}.csv"
+        paths[name].write_text(calibrate.log_text(result))
+    described = Simulator(FLOOR, SimConfig(mouse=guess))
+    rolling = calibrate.fit_rolling((paths["straight"], straight["path_m"]),
+                                    (paths["spin"], spin["turns"]), described.drivetrain(),
+                                    rolling_radius(described))
+    original = Simulator(FLOOR, config)
+    assert rolling.rolling_radius_m == pytest.approx(rolling_radius(original), rel=0.002)
+    assert rolling.track_m == pytest.approx(0.080, rel=0.005)
+    wheel = wheel_radius_rolling(rolling.rolling_radius_m, described.scale)
+    fit = calibrate.Fit(k_v_s_per_rad=0.004, resistance_ohm=20.0, drag_nm=5e-4,
+                        factors=(1.0, 1.0), tau_s=0.09, residual_rad=0.0,
+                        line_residual_rad_s=0.0)
+    tables = calibrate.fitted_tables(fit, {"wheel_width_m": 0.008}, {}, rolling, wheel)
+    built = Simulator(FLOOR, SimConfig(mouse=MouseDescription(**tables["mouse"])))
+    assert built.wheel_radius == pytest.approx(0.018, rel=0.002)
+    assert built.track == pytest.approx(0.080, rel=0.005)
+
+
+def test_a_straight_or_spin_that_cannot_be_is_an_error(tmp_path):
+    result = drive(FLOOR, (60, 60), 0.5, SimConfig())
+    log = tmp_path / "straight.csv"
+    log.write_text(calibrate.log_text(result))
+    drivetrain = Simulator(FLOOR).drivetrain()
+    with pytest.raises(InputError, match="opposite ways"):
+        calibrate.fit_rolling(None, (log, 2.0), drivetrain, 0.016)
+    with pytest.raises(InputError, match="are the length and the encoder's counts right"):
+        calibrate.fit_rolling((log, result["path_m"] * 1000), None, drivetrain, 0.016)
 
 
 def test_the_fitted_config_keeps_the_description(tmp_path):
@@ -106,7 +164,7 @@ def test_the_fitted_config_keeps_the_description(tmp_path):
     ("t_s,pwm_left,pwm_right,counts_left,counts_right\n0.002,50,50,x,0\n",
      "line 2: not a row of numbers"),
     ("t_s,pwm_left,pwm_right,counts_left,counts_right\n0.002,50,50,0,0\n",
-     "1 samples: a step needs 20"),
+     "1 samples: the log needs 20"),
 ])
 def test_a_malformed_log_is_an_error_at_its_line(tmp_path, text, words):
     path = tmp_path / "log.csv"
