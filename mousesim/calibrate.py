@@ -29,9 +29,10 @@ Both logs take any PWMs (a pushed straight reads PWM 0).
 
 What it needs from the description, and cannot fit: the gear ratio, the encoder's
 counts, the mass and the rotor's inertia (behind ``J``), the wheel's size unless a
-straight gives it. What it cannot tell apart: the gearbox's drag from the skids' (it takes the description's
-skids as they are), and a motor's constant from its share of the battery's voltage
-(a motor factor and K are one slope per wheel; the pair's mean is K).
+straight gives it. What it cannot tell apart: the gearbox's drag from the skids' (it
+takes the description's skids as they are), a motor's constant from its share of the
+battery's voltage (a motor factor and K are one slope per wheel; the pair's mean is
+K), and the two wheels' sizes (a straight gives their mean).
 """
 
 from __future__ import annotations
