@@ -24,6 +24,10 @@ MASS_EXACT = 1e-12
 
 RANGES = {
     "mass_kg": (0.005, 2.0),
+    "body_front_m": (0.005, 0.2),
+    "body_rear_m": (0.0, 0.2),
+    "body_width_m": (0.01, 0.25),
+    "centre_of_mass_x_m": (-0.1, 0.1),
     "wheel_diameter_m": (0.008, 0.1),
     "wheel_width_m": (0.002, 0.04),
     "track_m": (0.02, 0.25),
@@ -66,6 +70,18 @@ class MouseDescription:
     mass_kg: float | None = None
     """The whole mouse, wheels included (the model: 0.112 kg). Every part's mass and
     inertia scales with it, so the centre of mass stays where it is."""
+    body_front_m: float | None = None
+    """How far the chassis reaches ahead of the axle (the model: 0.060 m; the half-size
+    mouse's 0.024 m). The front ToF stays on its nose unless ``front_sensor_x_m`` says
+    otherwise, the diagonal pair a little behind it, the front skid under it."""
+    body_rear_m: float | None = None
+    """How far the chassis reaches behind the axle (the model: 0.036 m)."""
+    body_width_m: float | None = None
+    """The chassis's width (the model: 0.060 m); the wheels must be outside it. The side
+    ToFs stay as far in from its sides as they are unless ``side_sensor_y_m`` says."""
+    centre_of_mass_x_m: float | None = None
+    """The centre of mass of everything but the wheels, ahead of the axle (the model:
+    0.005 m): how the load shares between the tyres and the skids."""
     wheel_diameter_m: float | None = None
     """The tyres' diameter (the model: 0.032 m). The body rides on them: the chassis
     and the sensors keep their heights above the axle, the skids their clearance from
@@ -173,6 +189,7 @@ def describe(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
     field."""
     if not mouse.described:
         return
+    _body(spec, mouse)
     _wheels(spec, mouse)
     _motors(spec, mouse)
     _sensors(spec, mouse)
@@ -183,6 +200,58 @@ def describe(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
             for body in bodies:
                 body.mass *= factor
                 body.inertia = np.asarray(body.inertia) * factor
+
+
+def body_extent(spec: mujoco.MjSpec) -> tuple[float, float, float]:
+    """The chassis's reach ahead of the axle, behind it, and its half width (m)."""
+    chassis = spec.geom("chassis_collision")
+    x, half = float(chassis.pos[0]), float(chassis.size[0])
+    return x + half, half - x, abs(float(chassis.pos[1])) + float(chassis.size[1])
+
+
+def reshape_body(spec: mujoco.MjSpec, front_m: float | None = None, rear_m: float | None = None,
+                 half_width_m: float | None = None, move_front_sensor: bool = True) -> None:
+    """The chassis (its collision box and board) reaching ``front_m`` ahead of the axle,
+    ``rear_m`` behind and ``half_width_m`` out (None: as it is), the parts on its edges
+    moved with them: the front ToF on the nose (``move_front_sensor``), the diagonal
+    pair behind it, the side ToFs as far in from the sides, the skids under it."""
+    old_front, old_rear, old_half = body_extent(spec)
+    front = old_front if front_m is None else front_m
+    rear = old_rear if rear_m is None else rear_m
+    half = old_half if half_width_m is None else half_width_m
+    for name in ("chassis_collision", "pcb"):
+        geom = spec.geom(name)
+        geom.size = [(front + rear) / 2, half, geom.size[2]]
+        geom.pos = [(front - rear) / 2, *geom.pos[1:]]
+    if move_front_sensor:
+        site = spec.site("tof_front")
+        site.pos = [front, *site.pos[1:]]
+    for side in ("left", "right"):
+        diagonal = spec.site(f"tof_front_{side}")  # the diagonals, on the nose's corners
+        diagonal.pos = [min(diagonal.pos[0], front - DIAGONAL_INSET_M), *diagonal.pos[1:]]
+        site = spec.site(f"tof_{side}")
+        y = float(site.pos[1])
+        site.pos = [site.pos[0], math.copysign(abs(y) + half - old_half, y), site.pos[2]]
+    for name, end in (("front_skid", front), ("rear_skid", -rear)):
+        skid = spec.geom(name)  # one whose centre the chassis no longer covers moves in
+        x, inside = float(skid.pos[0]), math.copysign(float(skid.size[0]) + SKID_INSET_M, end)
+        if abs(x) > abs(end) and x * end > 0:
+            skid.pos = [end - inside, *skid.pos[1:]]
+
+
+def _body(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
+    if mouse.body_front_m is not None and mouse.body_rear_m is not None and (
+            mouse.body_front_m + mouse.body_rear_m < MIN_BODY_LENGTH_M):
+        length_mm = (mouse.body_front_m + mouse.body_rear_m) * 1000
+        raise ValueError(f"body_rear_m: a chassis {length_mm:g} mm long has no room for "
+                         "its skids")
+    if any(v is not None for v in (mouse.body_front_m, mouse.body_rear_m, mouse.body_width_m)):
+        reshape_body(spec, mouse.body_front_m, mouse.body_rear_m,
+                     None if mouse.body_width_m is None else mouse.body_width_m / 2,
+                     move_front_sensor=mouse.front_sensor_x_m is None)
+    if mouse.centre_of_mass_x_m is not None:
+        body = spec.body("mouse")
+        body.ipos = [mouse.centre_of_mass_x_m, *body.ipos[1:]]
 
 
 def _wheels(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
@@ -198,7 +267,8 @@ def _wheels(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
     chassis = spec.geom("chassis_collision")
     body_half_width = abs(float(chassis.pos[1])) + float(chassis.size[1])
     if track / 2 - half_width < body_half_width:
-        key = "track_m" if mouse.track_m is not None else "wheel_width_m"
+        key = next((k for k in ("track_m", "body_width_m") if getattr(mouse, k) is not None),
+                   "wheel_width_m")
         raise ValueError(f"{key}: wheels {2 * half_width * 1000:g} mm wide on a "
                          f"{track * 1000:g} mm track would be inside the body, "
                          f"{2 * body_half_width * 1000:g} mm wide")
@@ -228,6 +298,12 @@ def _wheels(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
             key.qpos = qpos
 
 
+DIAGONAL_INSET_M = 0.002
+"""The diagonal sensors sit at least this far behind the nose."""
+SKID_INSET_M = 0.001
+"""A skid moved in under a shorter chassis sits this far inside its end."""
+MIN_BODY_LENGTH_M = 0.02
+"""A chassis shorter than this has no room for two skids."""
 SENSOR_INSET_M = 0.005
 """A ToF may sit this far inside the chassis's outline (the model's side parts sit 2 mm
 in, behind their windows); deeper, its beam starts inside the body."""

@@ -21,7 +21,7 @@ from controllers.config import MM_PER_M, check_ranges
 from models import MOUSE_XML
 
 from .maze import Cell, Maze
-from .mouse import MouseDescription, describe
+from .mouse import MouseDescription, describe, reshape_body
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -297,24 +297,10 @@ def build_spec(maze: Maze, scale: MazeScale | None = None, build: MazeBuild | No
     return spec, scale, reflectance, grip
 
 
-DIAGONAL_INSET_M = 0.002
-"""The diagonal sensors sit this far behind the nose."""
-
-
 def _redesign(spec: mujoco.MjSpec, scale: MazeScale) -> None:
     """The mouse's own layout at this scale, where it is not models/mouse.xml scaled."""
     if scale.chassis_front_m is not None:
-        for name in ("chassis_collision", "pcb"):
-            geom = spec.geom(name)
-            rear = geom.pos[0] - geom.size[0]
-            geom.size = [(scale.chassis_front_m - rear) / 2, *geom.size[1:]]
-            geom.pos = [(scale.chassis_front_m + rear) / 2, *geom.pos[1:]]
-        front = spec.site("tof_front")
-        front.pos = [scale.chassis_front_m, *front.pos[1:]]
-        for side in ("left", "right"):  # the diagonals, on the nose's corners
-            site = spec.site(f"tof_front_{side}")
-            site.pos = [min(site.pos[0], scale.chassis_front_m - DIAGONAL_INSET_M),
-                        *site.pos[1:]]
+        reshape_body(spec, front_m=scale.chassis_front_m)
 
 
 def model_wheel_radius(scale: MazeScale) -> float:

@@ -135,6 +135,8 @@ def test_a_gear_ratio_alone_keeps_the_motor_and_its_rotor():
     ("[mouse]\nmotor_no_load_rpm = 16000\n", 2, "needs motor_rated_voltage_v"),
     ("[mouse]\nfront_sensor_x_m = 0.03\n", 2, "inside the body"),
     ("[mouse]\nside_sensor_y_m = 0.01\n", 2, "inside the body"),
+    ("[mouse]\nbody_width_m = 0.07\n", 2, "inside the body"),
+    ("[mouse]\nbody_front_m = 0.01\nbody_rear_m = 0.005\n", 3, "no room for its skids"),
     ("[mouse]\nmotor_k_v_s_per_rad = 0.004\nmotor_rated_voltage_v = 6\n"
      "motor_no_load_rpm = 16000\nmotor_stall_torque_nm = 0.02\n", 3, "not both"),
 ])
@@ -177,6 +179,30 @@ def test_a_described_mouse_completes_a_contest_maze():
     assert len(report["speedrun"]["path"]) - 1 == maze.shortest_path_length()
     assert report["touches"] == 0 and report["wall_map_errors"] == 0
     assert math.isclose(Simulator(maze, MissionConfig(mouse=mouse).sim).wheel_radius, 0.02)
+
+
+def test_the_body_as_described_and_its_parts_on_its_edges():
+    mouse = MouseDescription(body_front_m=0.040, body_rear_m=0.025, body_width_m=0.050,
+                             centre_of_mass_x_m=0.010)
+    sim = sim_of(mouse)
+    m = sim.model
+    chassis = m.geom("chassis_collision")
+    assert chassis.pos[0] + chassis.size[0] == pytest.approx(0.040)
+    assert chassis.pos[0] - chassis.size[0] == pytest.approx(-0.025)
+    assert chassis.size[1] == pytest.approx(0.025)
+    assert m.site("tof_front").pos[0] == pytest.approx(0.040)  # on the nose
+    assert m.site("tof_left").pos[1] == pytest.approx(0.028 - 0.005)  # 2 mm in, as before
+    for skid in ("front_skid", "rear_skid"):  # still under the chassis
+        assert -0.025 < m.geom(skid).pos[0] < 0.040
+    assert m.body("mouse").ipos[0] == pytest.approx(0.010)
+    geometry = geometry_for(sim, MAZE)
+    assert geometry.front_sensor_x_m == pytest.approx(0.040)
+    assert geometry.side_sensor_y_m == pytest.approx(0.023)
+    # settled on its tyres and the skids moved in under it, the mouse stands level
+    for _ in range(200):
+        sim.step(Command())
+    up = sim.data.xmat[m.body("mouse").id].reshape(3, 3)[2, 2]
+    assert up > math.cos(math.radians(3))
 
 
 def test_sensors_where_described_and_the_firmware_reads_them_there():
