@@ -58,6 +58,8 @@ TAU_CANDIDATES = 600
 MIN_ROWS = 20
 MIN_COUNT_ROWS = 2
 """A straight's or a spin's log: its first and last counts."""
+ADVICE_THRESHOLD = 0.05
+"""A speed per PWM this close to the model mouse's needs no other firmware speeds."""
 MAX_RADIUS_FACTOR = 1.5
 """A rolling radius further than this factor from the described wheel's is a mistake
 (the length in mm, the counts of another encoder)."""
@@ -297,6 +299,19 @@ def comparison(result: Fit, drivetrain: Drivetrain) -> str:
     return "\n".join([*table, f"{'residuals':>{widths[0]}}  {result.residual_rad * 1000:.1f} "
                        f"mrad of wheel angle (worst step), {result.line_residual_rad_s:.3f} "
                        "rad/s of steady speed off its line in the voltage"])
+
+
+def firmware_advice(result: Fit, drivetrain: Drivetrain, model: Drivetrain) -> str:
+    """How the fitted mouse's speed per PWM compares with the model mouse's, whose
+    motors the firmware's PWM speeds were tuned for (``model``: its drivetrain)."""
+    ratio = result.speed_per_volt_mps(drivetrain) / (
+        model.wheel_radius_m / (model.gear * model.k_v_s_per_rad))
+    if abs(ratio - 1) < ADVICE_THRESHOLD:
+        return ""
+    return (f"this mouse goes {ratio:.2f}x as fast per PWM as the model's, whose motors "
+            "[firmware]'s speeds (base_pwm, search_turn_pwm, turn_pwm, speedrun_pwm; "
+            f"[halfsize]'s too) are tuned for: about {1 / ratio:.2f}x those PWMs drive it at "
+            "the same speeds (examples/mouse-fast.toml)")
 
 
 def rolling_comparison(rolling: Rolling, rolling_radius_m: float, track_m: float) -> str:

@@ -213,7 +213,7 @@ def cmd_calibrate(args) -> int:
     from . import calibrate, mazegen
     from .config import read_toml
     from .runner import rolling_radius, wheel_radius_rolling
-    from .sim import Simulator
+    from .sim import SimConfig, Simulator
 
     measured = [given[0] for given in (args.straight, args.spin) if given]
     output.check({"--output": args.output}, (*args.logs, *measured, args.mouse))
@@ -235,6 +235,9 @@ def cmd_calibrate(args) -> int:
     print(calibrate.comparison(fitted, drivetrain))
     if rolling.rolling_radius_m is not None or rolling.track_m is not None:
         print(calibrate.rolling_comparison(rolling, rolling_radius(sim), sim.track))
+    model = Simulator(sim.maze, SimConfig(scale=sim.scale.name)).drivetrain()
+    if advice := calibrate.firmware_advice(fitted, drivetrain, model):
+        print(advice)
     text = tomli_w.dumps(calibrate.fitted_tables(fitted, tables.get("mouse", {}),
                                                  tables.get("sim", {}), rolling, wheel_radius))
     output.write(args.output, text.encode())

@@ -188,3 +188,15 @@ def test_logs_of_a_mouse_held_by_a_wall_or_at_one_pwm_are_refused(tmp_path):
         calibrate.fit(held, drivetrain)
     with pytest.raises(InputError, match="2 PWMs at least"):
         calibrate.fit(logged(tmp_path, SimConfig())[:1], drivetrain)
+
+
+def test_a_mouse_faster_per_pwm_is_told_how_far_to_set_its_firmware_back():
+    model = Simulator(FLOOR).drivetrain()
+    larger = Simulator(FLOOR, SimConfig(mouse=MouseDescription(
+        wheel_diameter_m=0.040, wheel_width_m=0.010, track_m=0.080))).drivetrain()
+    fit = calibrate.Fit(k_v_s_per_rad=model.k_v_s_per_rad, resistance_ohm=25.7,
+                        drag_nm=6e-4, factors=(1.0, 1.0), tau_s=0.09, residual_rad=0.0,
+                        line_residual_rad_s=0.0)
+    advice = calibrate.firmware_advice(fit, larger, model)
+    assert "1.25x as fast per PWM" in advice and "about 0.80x those PWMs" in advice
+    assert calibrate.firmware_advice(fit, model, model) == ""
