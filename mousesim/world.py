@@ -42,14 +42,19 @@ class MazeScale:
     None: as models/mouse.xml, scaled."""
     gyro: bool = False
     """The mouse carries a yaw-rate gyro unless ``[mouse] gyro`` says otherwise."""
+    skid_clearance_m: float | None = None
+    """How far the skids' lowest points stand above the floor the tyres stand on; None:
+    as models/mouse.xml, scaled."""
 
 
 CLASSIC = MazeScale(name="classic", cell=0.180, wall_thickness=0.012, wall_height=0.050,
                     mouse_scale=1.0)
 # A half-size mouse: the classic one at half the length (8 mm wheels, 37 mm track), with
-# a shorter nose and a gyro (models/README.md says why).
+# a shorter nose, the classic mouse's skid clearance and a gyro (models/README.md says
+# why).
 HALF_SIZE = MazeScale(name="halfsize", cell=0.090, wall_thickness=0.006, wall_height=0.025,
-                      mouse_scale=0.5, chassis_front_m=0.024, gyro=True)
+                      mouse_scale=0.5, chassis_front_m=0.024, gyro=True,
+                      skid_clearance_m=0.0005)
 SCALES = {s.name: s for s in (CLASSIC, HALF_SIZE)}
 
 
@@ -301,6 +306,11 @@ def _redesign(spec: mujoco.MjSpec, scale: MazeScale) -> None:
     """The mouse's own layout at this scale, where it is not models/mouse.xml scaled."""
     if scale.chassis_front_m is not None:
         reshape_body(spec, front_m=scale.chassis_front_m)
+    if scale.skid_clearance_m is not None:
+        tyre = float(spec.geom("wheel_left_tyre").size[0])
+        for name in ("front_skid", "rear_skid"):
+            skid = spec.geom(name)
+            skid.pos = [*skid.pos[:2], scale.skid_clearance_m + float(skid.size[0]) - tyre]
 
 
 def model_wheel_radius(scale: MazeScale) -> float:

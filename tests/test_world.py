@@ -90,3 +90,15 @@ def test_a_32x32_build_has_one_box_per_collinear_wall_run():
     walls = sum(map(sum, maze.horizontal)) + sum(map(sum, maze.vertical))
     assert len(boxes) < walls / 2  # merged: far fewer boxes than walls
     assert np.isfinite(built.model.geom_size).all()
+
+
+@pytest.mark.parametrize("size", (16, 32))
+def test_the_skids_stand_half_a_millimetre_clear_of_the_floor_at_either_scale(size):
+    """The rules' floor steps are the same height in a half-size maze: its mouse's skids
+    keep the classic mouse's clearance, not half of it."""
+    built = world.build(mazegen.generate(0, size, size))
+    m = built.model
+    tyre = m.geom("wheel_left_tyre").size[0]
+    for name in ("front_skid", "rear_skid"):
+        skid = m.geom(name)
+        assert skid.pos[2] - skid.size[0] + tyre == pytest.approx(0.0005, abs=1e-9)
