@@ -264,8 +264,7 @@ def _wheels(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
     hub_proud = float(spec.geom("wheel_left_hub").size[1] - rim.size[1])
     track = (2 * abs(float(spec.body("wheel_left").pos[1])) if mouse.track_m is None
              else mouse.track_m)
-    chassis = spec.geom("chassis_collision")
-    body_half_width = abs(float(chassis.pos[1])) + float(chassis.size[1])
+    body_half_width = body_extent(spec)[2]
     if track / 2 - half_width < body_half_width:
         key = next((k for k in ("track_m", "body_width_m") if getattr(mouse, k) is not None),
                    "wheel_width_m")
@@ -315,9 +314,7 @@ DIRECTION_DIGITS = 15
 
 
 def _sensors(spec: mujoco.MjSpec, mouse: MouseDescription) -> None:
-    chassis = spec.geom("chassis_collision")
-    front = float(chassis.pos[0] + chassis.size[0])
-    half_width = abs(float(chassis.pos[1])) + float(chassis.size[1])
+    front, _, half_width = body_extent(spec)
     if mouse.front_sensor_x_m is not None and mouse.front_sensor_x_m < front - SENSOR_INSET_M:
         raise ValueError(f"front_sensor_x_m: {mouse.front_sensor_x_m * 1000:g} mm is inside "
                          f"the body, whose nose is {front * 1000:g} mm ahead of the axle")
