@@ -56,13 +56,13 @@ are well inside it. A pair further off has a ranging of a post, or of a wall bey
 opening, and says nothing sure about the offset."""
 
 TOF_HALF_CONE_RAD = math.radians(12.5)
+"""Half the ToF parts' field of view (VL53L0X and VL6180X datasheets: 25 degrees). The
+part reports the light-weighted distance of all its cone meets: a cone's edge on a side
+wall reads shorter than the wall ahead."""
 STRAIGHT_OUT_RAD = math.pi / 2
 """A side sensor looking square to the heading."""
 BEAM_ANGLE_SNAP_RAD = 1e-9
 """A beam this close to square (a model's rounding) is square."""
-"""Half the ToF parts' field of view (VL53L0X and VL6180X datasheets: 25 degrees). The
-part reports the light-weighted distance of all its cone meets: a cone's edge on a side
-wall reads shorter than the wall ahead."""
 UNKNOWN_LATERAL_CELLS = 0.1
 """How far off the centre line (in cells) the mouse is taken to be when the offset is
 not known."""
