@@ -145,8 +145,6 @@ def cmd_maze_generate(args) -> int:
 def _load_sim_config(path, world: str):
     """The simulator's config of a config file: its [sim], with the mouse its [mouse]
     describes."""
-    import dataclasses
-
     from .config import from_tables, load_tables
     from .mouse import MouseDescription
     from .runner import check_mouse_config
@@ -278,8 +276,6 @@ def _mission_maze(args) -> mazes.Maze:
 
 def _with_time_limit(config, limit: float | None):
     """The mission config with ``--time-limit`` applied, when one was given."""
-    import dataclasses
-
     if limit is None:
         return config
     try:
