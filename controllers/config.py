@@ -75,6 +75,12 @@ out-of-range reading is then an opening, not one lost ranging, and a side readin
 counts for a cell once that long after the sensor entered it."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
+WEAK_WALL_CHECK_PERIODS = 10
+"""A side wall believed on the way in on weak evidence gives way to a pass of at least
+this many control periods (20 ms, most of a side ranging): one decided from fewer than
+DOUBTFUL_PERIODS of votes (the sense point's last confirmed reading: a half-size cell
+leaves room for about one ranging before it), or on votes of which some were a
+spurious short ranging's, taken back since."""
 DOUBTFUL_PERIODS = 2
 """A wall decided on the way in from fewer control periods of votes than this (none
 counted: the sense point's own reading) is doubted first when there is no path."""

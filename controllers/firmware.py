@@ -49,6 +49,7 @@ from .config import (
     WALL_AHEAD_AGREE_CELLS,
     WALL_AHEAD_MARGIN_CELLS,
     WALL_AHEAD_RANGINGS,
+    WEAK_WALL_CHECK_PERIODS,
     WHEEL_HELD_MIN_COUNTS,
     WHEEL_HELD_SHARE,
     FirmwareConfig,
@@ -487,9 +488,12 @@ class MouseFirmware:
         for side, votes in passed.votes.items():
             seen = votes.decide(SIDE_WALL_SHARE)
             direction = (heading + side) % 4
-            if votes.periods < CHECK_MIN_PERIODS or seen and not votes.decide(PASS_WALL_SHARE):
+            key = wall_key(cell, direction)
+            weak = key in self._doubtful or votes.retracted  # believed on little, or a spike
+            needed = WEAK_WALL_CHECK_PERIODS if weak else CHECK_MIN_PERIODS
+            if votes.periods < needed or seen and not votes.decide(PASS_WALL_SHARE):
                 continue
-            self._doubtful.pop(wall_key(cell, direction), None)  # a long look: no doubt
+            self._doubtful.pop(key, None)  # a long look: no doubt
             if self.walls.wall(cell, direction) is not seen:
                 self.walls.set_wall(cell, direction, seen)
                 self.walls_corrected += 1

@@ -16,6 +16,11 @@ range does, for one ranging period; until such an opening is confirmed the side 
 the front, read standing at a centre) keeps what it was last confirmed to be, and the
 periods of an unconfirmed opening are not counted as votes.
 
+A side ranging of a wall between two rangings of an opening is a spurious short return
+(crosstalk: a cover glass's echo), not a wall: no wall of a cell is as short as one
+ranging. Its votes are taken back once the ranging after it reads the opening again
+(:meth:`WallSensing.update`).
+
 A cell's walls are decided from every control period's readings on the way in,
 not from one: :meth:`WallSensing.sample` counts, period by period, whether the
 side sensors (inside the cell, clear of its posts) and the front sensor (its
@@ -59,14 +64,20 @@ BOTH, LEFT_WALL, RIGHT_WALL, NO_WALL = "both", "left", "right", ""
 class Votes:
     """How many control periods saw a wall, of how many counted."""
 
-    __slots__ = ("seen", "periods")
+    __slots__ = ("seen", "periods", "retracted")
 
     def __init__(self) -> None:
-        self.seen = self.periods = 0
+        self.seen = self.periods = self.retracted = 0
 
     def add(self, wall: bool) -> None:
         self.seen += wall
         self.periods += 1
+
+    def retract_wall(self) -> None:
+        """Take back one period's vote for a wall (a spurious ranging's)."""
+        self.seen -= 1
+        self.periods -= 1
+        self.retracted += 1
 
     def decide(self, share: float) -> bool | None:
         """A wall if it was seen at least ``share`` of the time; None with no periods."""
@@ -159,6 +170,17 @@ class WallSensing:
         self._seen_now: dict[int, bool | None] = {FRONT: None, LEFT: None, RIGHT: None}
         """Of each sensor, this period's reading as a vote: None while it is an opening
         not yet confirmed."""
+        self._last_side: dict[int, int | None] = {LEFT: None, RIGHT: None}
+        self._side_was_open: dict[int, bool] = {LEFT: False, RIGHT: False}
+        """Of each side sensor, its last reading, and whether that was of an opening
+        (a wall further on, or out of range)."""
+        self._suspect_votes: dict[int, list[Votes] | None] = {LEFT: None, RIGHT: None}
+        """The wall votes of a side ranging of a wall right after one of an opening,
+        taken back if the next ranging sees the opening again; None when the side's
+        ranging is not such a one."""
+        self.spikes_retracted = 0
+        """Side rangings of a wall between two of an opening, whose votes were taken
+        back."""
 
     def square(self, readings: Readings) -> Readings:
         """The readings with each side ranging of a beam that looks ahead as the
@@ -181,6 +203,8 @@ class WallSensing:
         self.front_rangings += self.front_fresh
         self._last_front = front
         t = readings.t_ms / MS_PER_S
+        for side, name in ((LEFT, "left"), (RIGHT, "right")):
+            self._watch_for_spike(side, tof.get(name))
         for sensor, name, limit in ((FRONT, "front", self.front_centre_wall_mm),
                                     (LEFT, "left", self.side_wall_mm),
                                     (RIGHT, "right", self.side_wall_mm)):
@@ -205,6 +229,25 @@ class WallSensing:
                 self.confirmed[sensor] = self._seen_now[sensor] = False
             else:
                 self._seen_now[sensor] = None
+
+    def _watch_for_spike(self, side: int, reading: int | None) -> None:
+        """A new side ranging (a changed reading): a wall right after an opening is
+        suspect until the next one; an opening after a suspect wall takes its votes
+        back. Out of range counts as an opening here (a classic maze's is out of the
+        VL6180X's range): a wall's lost ranging next to a one-ranging wall is rarer
+        than crosstalk, and costs only that ranging's votes."""
+        if reading is None or reading == self._last_side[side]:
+            return
+        self._last_side[side] = reading
+        is_open = reading >= self.side_wall_mm
+        suspect = self._suspect_votes[side]
+        if is_open and suspect:
+            for votes in suspect:
+                votes.retract_wall()
+            self.spikes_retracted += 1
+        wall = reading <= self.side_plausible_mm
+        self._suspect_votes[side] = [] if wall and self._side_was_open[side] else None
+        self._side_was_open[side] = is_open
 
     def sample(self, readings: Readings, travelled: float, next_sense_m: float,
                t: float, heading_error: float = 0.0, lateral_m: float | None = None) -> None:
@@ -263,6 +306,9 @@ class WallSensing:
             seen = self._seen_now[side]
             if name in tof and seen is not None:
                 votes[side].add(seen)
+                suspect = self._suspect_votes[side]
+                if seen and suspect is not None:
+                    suspect.append(votes[side])
 
     def cell_walls(self, readings: Readings, at_centre: bool,
                    sense_m: float | None = None) -> list[tuple[int, bool | None, int]]:

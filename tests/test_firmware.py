@@ -8,7 +8,7 @@ import random
 from pathlib import Path
 
 import pytest
-from kinematic import CELL, COUNTS_PER_REV, KinematicMouse, geometry
+from kinematic import CELL, COUNTS_PER_REV, OUT_OF_RANGE, KinematicMouse, geometry
 
 from controllers.config import CHECK_MIN_PERIODS, STALL_S, FirmwareConfig
 from controllers.firmware import (
@@ -74,6 +74,27 @@ class CrosstalkMouse(KinematicMouse):
                 self._tof["front"] = round(first)
                 self._second = round(first + self.rng.uniform(35, 50))
                 self.pairs += 1
+            readings = readings._replace(tof_mm=dict(self._tof))
+        return readings
+
+
+class SideCrosstalkMouse(KinematicMouse):
+    """The kinematic mouse whose side parts, on a ``share`` of their rangings (seeded),
+    read one spurious short return (20 to 60 mm, as near as a wall of the cell) where
+    they see an opening."""
+
+    def __init__(self, maze, share: float, seed: int = 0):
+        super().__init__(maze)
+        self.share, self.rng, self.spikes = share, random.Random(seed), 0
+
+    def readings(self):
+        fresh = self.t >= self._next_tof
+        readings = super().readings()
+        if fresh:
+            for name in ("left", "right"):
+                if self._tof[name] in OUT_OF_RANGE and self.rng.random() < self.share:
+                    self._tof[name] = round(self.rng.uniform(20, 60))
+                    self.spikes += 1
             readings = readings._replace(tof_mm=dict(self._tof))
         return readings
 
@@ -556,6 +577,21 @@ def test_two_front_rangings_that_place_the_wall_apart_are_not_a_wall_ahead():
     t = firmware.telemetry()
     assert mouse.pairs >= 20
     assert not phantoms
+    assert t.phase == DONE, t.message
+    assert believed_walls_are_true(t, maze)
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
+def test_side_crosstalk_in_an_opening_leaves_no_wall():
+    """A tenth of the side rangings of an opening read one spurious short return: the
+    ranging after it, of the opening again, takes its votes back (a wall believed on
+    them gives way to the pass), so the mission ends with the true map."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    mouse = SideCrosstalkMouse(maze, share=0.1)
+    _, _, cells = fly(maze, firmware, mouse=mouse)
+    t = firmware.telemetry()
+    assert mouse.spikes >= 50 and firmware.sensing.spikes_retracted >= 5  # (most: no votes)
     assert t.phase == DONE, t.message
     assert believed_walls_are_true(t, maze)
     assert len(cells) - 1 == maze.shortest_path_length()

@@ -84,6 +84,28 @@ def test_a_lost_side_ranging_does_not_open_the_wall():
     assert walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)[LEFT] is False
 
 
+def test_a_side_wall_ranged_once_between_two_openings_is_taken_back():
+    """Crosstalk: one spurious short side ranging in an opening (out of range, as a
+    classic opening is for the VL6180X). Its votes would be most of the cell's (8 of
+    13 periods); the next ranging, of the opening again, takes them back and the cell
+    is open. A wall that goes on after its first ranging keeps its votes."""
+    first = int(SIDE_VOTES_FROM_S / 0.025)  # the ranging the votes begin in
+
+    def spike(t):
+        return 30 if int(t / 0.025) == first else 255
+
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, spike, lambda t, x: 1000)
+    votes = s.side_votes[LEFT]
+    assert votes.retracted > 0 and votes.seen == 0 and s.spikes_retracted == 2  # both sides
+    assert walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)[LEFT] is False
+    # the same first ranging, and the wall goes on: a wall
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 30 if int(t / 0.025) >= first else 255, lambda t, x: 1000)
+    assert s.side_votes[LEFT].retracted == 0 and s.spikes_retracted == 0
+    assert walls(s, reading(front=1000, left=30, right=30), False, SENSE_M)[LEFT] is True
+
+
 def test_an_opening_is_open_though_the_wall_before_it_is_still_held():
     s = WallSensing(FirmwareConfig())
     # a wall beside the cell behind, none beside the cell ahead: the part holds its last
