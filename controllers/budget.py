@@ -65,8 +65,9 @@ class TimeBudget:
             return 0.0
         per_pwm = (stats.cruise_rad_s_per_pwm if stats.cruise_samples >= CRUISE_MIN_SAMPLES
                    else 1 / cfg.pwm_per_wheel_rad_s) * g.wheel_radius_m  # m/s per PWM
-        cruise = (cfg.speedrun_pwm - cfg.min_pwm) * per_pwm
-        accel = cfg.speedrun_accel_pwm_per_s * per_pwm
+        profile = cfg.speedrun_profile()
+        cruise = (cfg.pwm_for_speed(profile.cruise_mps) - cfg.min_pwm) * per_pwm
+        accel = cfg.pwm_rate_for(profile.accel_mps2) * per_pwm
         smooth = self.turn_size_m > 0
         corner = (cfg.search_turn_pwm - cfg.min_pwm) * per_pwm if smooth else 0.0
         turn_s = stats.longest_arc_s if smooth else stats.longest_spin_s
@@ -77,5 +78,5 @@ class TimeBudget:
             first, last = i == 0, i == len(runs) - 1
             distance = cells * g.cell_m - self.turn_size_m * smooth * ((not first) + (not last))
             total += trapezoid_s(distance, 0.0 if first else corner, 0.0 if last else corner,
-                                 cruise, accel, cfg.decel_mps2)
+                                 cruise, accel, profile.decel_mps2)
         return total

@@ -235,6 +235,15 @@ BUDGET_SPARE_S = 10.0
 """Seconds kept in hand when the return and the speedrun are budgeted."""
 FIRST_SPIN_GUESS_S = 1.0
 """An in-place turn's time before the first one has been timed (s)."""
+SPEEDRUN_TOP_SPEED_SHARE = 0.75
+"""The speedrun cruises at this share of the mouse's top speed (Geometry.top_speed_mps):
+the rest is headroom for the PIDs to steer with, and for a battery that sags under load
+(the contest world's 0.3 Ohm: some tenths of a volt of 7.4 under a hard start)."""
+SPEEDRUN_GRIP_SHARE = 0.33
+"""The speedrun accelerates and brakes at this share of what the tyres hold
+(Geometry.traction_mps2): the PWM ramp leads the wheels by the motors' lag, and a ramp
+of 1,800 PWM per second (11 m/s² asked) already makes the encoders over-count (0.7% on
+the classic mouse, a full-PWM start 3.8%: models/README.md)."""
 SPEEDRUN_SETTLE_S = 0.1
 """Seconds a speedrun loses per straight run to settling, in its estimate."""
 CRUISE_MIN_SAMPLES = 200
@@ -250,10 +259,10 @@ def check_ranges(obj, ranges: dict[str, tuple[float, float]]) -> None:
             raise ValueError(f"{name} must be within {low:g}..{high:g}, not {value}")
 
 
-PWM_FIELDS = ("base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "celebration_pwm",
-              "search_turn_pwm")
-RATE_LIMITS = {"accel_pwm_per_s": (1.0, 1e5), "speedrun_accel_pwm_per_s": (1.0, 1e5),
-               "turn_decel_rad_s2": (0.1, 1e4)}
+PWM_FIELDS = ("base_pwm", "turn_pwm", "min_pwm", "celebration_pwm", "search_turn_pwm")
+RATE_LIMITS = {"accel_pwm_per_s": (1.0, 1e5), "turn_decel_rad_s2": (0.1, 1e4)}
+SPEEDRUN_LIMITS = {"speedrun_speed_mps": (0.01, 20.0), "speedrun_accel_mps2": (0.01, 100.0),
+                   "speedrun_decel_mps2": (0.01, 100.0)}
 GAIN_MAX = 1e6
 """Largest gain a config may set: far beyond any that keeps a loop stable, finite."""
 
@@ -295,6 +304,12 @@ class Geometry:
     """The side ToFs' ranging period (VL6180X 25 ms)."""
     has_gyro: bool = False
     """A gyro on the yaw axis: the heading is its rate's integral, not the encoders'."""
+    top_speed_mps: float = 1.58
+    """The mouse's top speed: full PWM on a long straight, a fresh battery (``drive
+    --pwm 255 255``)."""
+    traction_mps2: float = 13.2
+    """What the tyres hold: the friction's share of the weight on them times g, the
+    acceleration at which they begin to slip."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -305,16 +320,21 @@ class FirmwareConfig:
     """Exploration strategy: as-raced, revised or proven."""
     base_pwm: int = 70
     """DRIVE base PWM (about 0.4 m/s search speed)."""
-    speedrun_pwm: int = 110
-    """SPEEDRUN base PWM: higher, below where the tyres slip at the chosen ramp."""
+    speedrun_speed_mps: float | None = None
+    """SPEEDRUN cruise speed (m/s) on the straights; unset: SPEEDRUN_TOP_SPEED_SHARE of
+    the mouse's top speed."""
+    speedrun_accel_mps2: float | None = None
+    """SPEEDRUN acceleration (m/s²) out of a turn or off the start; unset:
+    SPEEDRUN_GRIP_SHARE of what the tyres hold."""
+    speedrun_decel_mps2: float | None = None
+    """SPEEDRUN braking (m/s²) into a turn or to the stop in the goal; unset: as its
+    acceleration's default."""
     turn_pwm: int = 55
     """Peak PWM of an in-place turn."""
     min_pwm: int = 22
     """Smallest PWM that still moves the mouse (the gearbox dead band)."""
     accel_pwm_per_s: float = 600.0
     """DRIVE ramp from standstill, PWM per second."""
-    speedrun_accel_pwm_per_s: float = 450.0
-    """SPEEDRUN ramp: slow enough to keep the wheels from slipping."""
     decel_mps2: float = 1.5
     """Deceleration before a stop (m/s²), gentle enough that braking does not skid."""
     turn_decel_rad_s2: float = 40.0
@@ -370,6 +390,8 @@ class FirmwareConfig:
     def __post_init__(self) -> None:
         legs(self.strategy)  # a ValueError that names the valid strategies
         check_ranges(self, {name: (1, PWM_MAX) for name in PWM_FIELDS})
+        check_ranges(self, {name: limits for name, limits in SPEEDRUN_LIMITS.items()
+                            if getattr(self, name) is not None})
         if self.min_pwm >= min(self.base_pwm, self.turn_pwm, self.search_turn_pwm):
             raise ValueError("min_pwm must be below base_pwm, turn_pwm and search_turn_pwm")
         check_ranges(self, {
@@ -391,6 +413,40 @@ class FirmwareConfig:
                              "0.5 - sense_offset_cells")
 
 
+    def speedrun_profile(self) -> SpeedProfile:
+        """The speedrun's straights in SI units: as set, or from the mouse's limits."""
+        g = self.geometry
+        grip = SPEEDRUN_GRIP_SHARE * g.traction_mps2
+
+        def chosen(value: float | None, default: float) -> float:
+            return default if value is None else value
+
+        return SpeedProfile(
+            cruise_mps=chosen(self.speedrun_speed_mps, SPEEDRUN_TOP_SPEED_SHARE * g.top_speed_mps),
+            accel_mps2=chosen(self.speedrun_accel_mps2, grip),
+            decel_mps2=chosen(self.speedrun_decel_mps2, grip))
+
+    def pwm_for_speed(self, speed_mps: float) -> int:
+        """The PWM that cruises at ``speed_mps`` by the motor calibration (at most full
+        PWM)."""
+        wheel_rad_s = speed_mps / self.geometry.wheel_radius_m
+        return min(PWM_MAX, round(self.min_pwm + self.pwm_per_wheel_rad_s * wheel_rad_s))
+
+    def pwm_rate_for(self, accel_mps2: float) -> float:
+        """The PWM ramp (per second) that accelerates at ``accel_mps2`` by the motor
+        calibration."""
+        return self.pwm_per_wheel_rad_s * accel_mps2 / self.geometry.wheel_radius_m
+
+
+@dataclass(frozen=True)
+class SpeedProfile:
+    """A straight's speeds: cruise (m/s), acceleration and braking (m/s²)."""
+
+    cruise_mps: float
+    accel_mps2: float
+    decel_mps2: float
+
+
 @dataclass(frozen=True, kw_only=True)
 class HalfSizeFirmware:
     """The half-size mouse's own speeds, in place of these [firmware] fields.
@@ -398,11 +454,11 @@ class HalfSizeFirmware:
     Its wheels are half the size on gearmotors of the same speed, so a PWM that
     drives the classic mouse through a 180 mm cell drives it through a 90 mm cell
     in the same time: at the classic PWMs, proving a 32x32 path takes longer than
-    the contest's 10 minutes. [firmware] sets every other parameter for both mice.
+    the contest's 10 minutes. [firmware] sets every other parameter for both mice;
+    the speedrun's speeds, unset, follow each mouse's own limits.
     """
 
     base_pwm: int = 100
-    speedrun_pwm: int = 120
     turn_pwm: int = 80
     turn_decel_rad_s2: float = 70.0
     accel_pwm_per_s: float = 900.0

@@ -82,6 +82,9 @@ class Straight:
     max_pwm: int
     accel: float
     """Ramp from rest, PWM per second."""
+    decel_mps2: float | None = None
+    """Braking into its smooth turn or to its stop (m/s²); None: the config's
+    ``decel_mps2``."""
     end_m: float | None = None
     """Distance from the centre it starts at to the centre it ends at; None: on until
     told (:meth:`Motion.stop_at`, :meth:`Motion.turn_at`)."""
@@ -162,13 +165,16 @@ class Straight:
         if cruising and self.stop_m is None and self.turn_m is None:
             m.stats.sample_cruise(speed / (cfg.base_pwm - cfg.min_pwm))
             m.cruising = travelled >= m.balance_settle_m
+        decel, brake = cfg.decel_mps2 / r, None
+        if self.decel_mps2 is not None:  # the braking torque, so the PWM below the EMF, scales
+            decel, brake = self.decel_mps2 / r, cfg.brake_pwm * self.decel_mps2 / cfg.decel_mps2
         if self.turn_m is not None and self.max_pwm > cfg.search_turn_pwm:
             # brake to the smooth turn's speed by where it begins
             base = min(base, m.braking.pwm(base, (self.turn_m - travelled) / r, speed,
-                                           cfg.decel_mps2 / r, end_speed=m.turn_speed))
+                                           decel, end_speed=m.turn_speed, brake_pwm=brake))
         if self.stop_m is not None:
-            approach = m.braking.pwm(base, (self.stop_m - travelled) / r, speed,
-                                     cfg.decel_mps2 / r)
+            approach = m.braking.pwm(base, (self.stop_m - travelled) / r, speed, decel,
+                                     brake_pwm=brake)
             if approach is None:
                 return None if m.settled() else (0, 0)
             base = approach

@@ -148,6 +148,9 @@ class Planner:
         """The moves that race ``path`` from the start: a straight per run, braking
         into a smooth turn to the next (or to a stop and a turn in place)."""
         cfg, cell_m = self.config, self.config.geometry.cell_m
+        profile = cfg.speedrun_profile()
+        cruise_pwm = cfg.pwm_for_speed(profile.cruise_mps)
+        ramp = cfg.pwm_rate_for(profile.accel_mps2)
         runs = straight_runs(path)
         heading, rolling = self.odometry.heading, False
         moves: list = []
@@ -156,7 +159,7 @@ class Planner:
             if turn and not rolling:
                 moves.append(Spin(turn))
             rolling = i + 1 < len(runs) and self.smooth_turns
-            moves.append(Straight(cfg.speedrun_pwm, cfg.speedrun_accel_pwm_per_s,
+            moves.append(Straight(cruise_pwm, ramp, decel_mps2=profile.decel_mps2,
                                   end_m=cells * cell_m, into_turn=rolling, search=False))
             if rolling:
                 moves.append(SmoothTurn((runs[i + 1][0] - direction) % 4))

@@ -89,10 +89,11 @@ class BrakingCurve:
         self.tolerance_rad, self.stopped_rad_s = tolerance_rad, stopped_rad_s
 
     def pwm(self, cap_pwm: float, remaining_rad: float, speed: float, decel_rad_s2: float,
-            end_speed: float = 0.0) -> float | None:
+            end_speed: float = 0.0, brake_pwm: float | None = None) -> float | None:
         """PWM (within ``±cap_pwm``) with ``remaining_rad`` wheel radians to go at ``speed``
         (rad/s), braking at ``decel_rad_s2`` to ``end_speed``; None once stopped on the
-        mark (never when an end speed is asked for)."""
+        mark (never when an end speed is asked for). ``brake_pwm``: this braking's own
+        limit below the back-EMF (a harder braking needs more), else the curve's."""
         if end_speed:
             allowed = math.sqrt(end_speed ** 2 + 2 * decel_rad_s2 * max(0.0, remaining_rad))
         elif abs(remaining_rad) <= self.tolerance_rad and abs(speed) < self.stopped_rad_s:
@@ -103,10 +104,11 @@ class BrakingCurve:
         pwm = (math.copysign(self.min_pwm, allowed) + self.pwm_per_rad_s * allowed
                + self.speed_kp * (allowed - speed))
         emf = self.pwm_per_rad_s * speed
+        brake = self.brake_pwm if brake_pwm is None else brake_pwm
         if speed > 0:
-            pwm = max(pwm, emf - self.brake_pwm)
+            pwm = max(pwm, emf - brake)
         elif speed < 0:
-            pwm = min(pwm, emf + self.brake_pwm)
+            pwm = min(pwm, emf + brake)
         return max(-cap_pwm, min(cap_pwm, pwm))
 
 

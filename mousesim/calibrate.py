@@ -309,7 +309,7 @@ def firmware_advice(result: Fit, drivetrain: Drivetrain, model: Drivetrain) -> s
     if abs(ratio - 1) < ADVICE_THRESHOLD:
         return ""
     return (f"this mouse goes {ratio:.2f}x as fast per PWM as the model's, whose motors "
-            "[firmware]'s speeds (base_pwm, search_turn_pwm, turn_pwm, speedrun_pwm; "
+            "[firmware]'s PWM speeds (base_pwm, search_turn_pwm, turn_pwm; "
             f"[halfsize]'s too) are tuned for: about {1 / ratio:.2f}x those PWMs drive it at "
             "the same speeds (examples/mouse-fast.toml)")
 

@@ -134,18 +134,21 @@ class Observer(Protocol):
 def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> Geometry:
     """What the builder would hard-code in the firmware: the contest's maze and the mouse.
 
-    Read off the model (the mouse's dimensions, the wheels as calibrated) and the
-    maze's rules (size, start, goal), never off the simulation state."""
+    Read off the model (the mouse's dimensions, the wheels as calibrated, its top speed
+    and grip as measured on a test floor) and the maze's rules (size, start, goal),
+    never off the simulation state."""
     m = sim.model
     front = m.site("tof_front").pos  # in the mouse body's frame
     side = m.site("tof_left").pos
     heading = {math.pi / 2: 0, 0.0: 1, -math.pi / 2: 2, math.pi: 3}[sim.world.start_pose[2]]
+    wheel_radius = rolling_radius(sim)
+    top_wheel_rad_s, traction = sim.rated_limits()
     return Geometry(
         maze_width=maze.width, maze_height=maze.height, start=maze.start,
         start_heading=heading, goals=maze.goals, contest_time_s=contest_time_s,
         cell_m=sim.scale.cell,
         wall_thickness_m=sim.scale.wall_thickness,
-        wheel_radius_m=rolling_radius(sim),
+        wheel_radius_m=wheel_radius,
         wheel_radius_ratio=sim.calibrated_wheel_ratio,
         track_m=sim.track, counts_per_wheel_rev=sim.counts_per_wheel_rev,
         front_sensor_x_m=float(front[0]), side_sensor_x_m=float(side[0]),
@@ -153,6 +156,7 @@ def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> G
         front_ranging_s=sim.config.tof.part("front").update_period_s,
         side_ranging_s=sim.config.tof.part("left").update_period_s,
         has_gyro=sim.gyro is not None,
+        top_speed_mps=top_wheel_rad_s * wheel_radius, traction_mps2=traction,
     )
 
 

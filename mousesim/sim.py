@@ -325,6 +325,7 @@ class Simulator:
         for panel, grip in world.floor_grip.items():  # a panel's own friction on the tyres
             model.geom(panel).friction[0] = config.tyre_friction * grip
         self._best_grip = max(world.floor_grip.values(), default=1.0)
+        self._load_share: float | None = None
         # the motor driver: battery voltage times duty, times each motor's factor
         self._volts_per_pwm = tuple(config.battery_voltage * f / PWM_MAX
                                     for f in self.motor_factors)
@@ -730,9 +731,23 @@ class Simulator:
                                + mass / 2 * radius**2),
             skid_drag_nm=skid_mu * skid_load_n / 2 * radius)
 
+    def rated_limits(self) -> tuple[float, float]:
+        """What a builder measures of the mouse as specified, for the firmware's speed
+        profiles: the wheels' top speed at full PWM on a fresh battery (rad/s, motors
+        without their mismatch), and what its tyres hold on a floor of the nominal grip
+        (m/s²: the friction times the weight's share on them times g)."""
+        top = sum(self._wheel_speed(PWM_MAX, side, 1.0) for side in (0, 1)) / 2
+        gravity = -float(self.model.opt.gravity[2])
+        return top, self.config.tyre_friction * self._tyre_load_share() * gravity
+
     def _tyre_load_share(self) -> float:
         """The share of the mouse's weight its tyres carry at rest (the skids carry the
         rest), from the contact forces of a copy of the world settled for a moment."""
+        if self._load_share is None:
+            self._load_share = self._settled_tyre_load_share()
+        return self._load_share
+
+    def _settled_tyre_load_share(self) -> float:
         m = self.model
         data = mujoco.MjData(m)
         data.qpos[:] = self.data.qpos
@@ -756,12 +771,15 @@ class Simulator:
         ``dcmotor``: torque at the wheel ``G K / R (V - G K w)``; at steady state it
         balances the joint's dry friction and viscous damping.
         """
+        return self._wheel_speed(pwm, side, self.motor_factors[side])
+
+    def _wheel_speed(self, pwm: int, side: int, motor_factor: float) -> float:
         m = self.model
         actuator = self._actuators[side]
         r_ohm, k = m.actuator_gainprm[actuator, 0], m.actuator_gainprm[actuator, 1]
         g = self.gear
         dof = self._wheel_dof[side]
-        volts = self.config.battery_voltage * self.motor_factors[side] * abs(pwm) / PWM_MAX
+        volts = self.config.battery_voltage * motor_factor * abs(pwm) / PWM_MAX
         stall = g * k / r_ohm * volts
         friction = m.dof_frictionloss[dof]
         if stall <= friction:

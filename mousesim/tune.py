@@ -76,10 +76,10 @@ from . import maze as mazes
 from .runner import TABLES, Mission, MissionConfig
 from .signals import STOP_SIGNALS
 
-#: The tuned parameters and their ranges.
+#: The tuned parameters and their ranges. The speedrun's speeds are not among them: unset, they
+#: follow each mouse's own limits (a speed in m/s would not suit both mice).
 SEARCH_SPACE: dict[str, tuple[str, float, float]] = {
     "base_pwm": ("int", 50, 110),
-    "speedrun_pwm": ("int", 80, 170),
     "turn_pwm": ("int", 35, 90),
     "search_turn_pwm": ("int", 40, 90),
     "wall_kp": ("float", 300.0, 2000.0),
@@ -88,7 +88,6 @@ SEARCH_SPACE: dict[str, tuple[str, float, float]] = {
     "enc_ki": ("float", 0.0, 10.0),
     "decel_mps2": ("float", 0.8, 3.0),
     "turn_decel_rad_s2": ("float", 20.0, 120.0),
-    "speedrun_accel_pwm_per_s": ("float", 200.0, 900.0),
 }
 FAILURE_SCORE = -1000.0
 BEST_MISSION_SCORE = 1000.0

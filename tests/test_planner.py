@@ -75,7 +75,27 @@ def test_the_speedrun_is_straights_into_smooth_turns():
     assert first.end_m == pytest.approx(2 * 0.18) and first.into_turn and not first.search
     assert turn.turn == 1  # right, from north to east
     assert last.end_m == pytest.approx(0.18) and not last.into_turn
-    assert first.max_pwm == FirmwareConfig().speedrun_pwm
+    # cruising at 75% of the 1.58 m/s top speed on 16 mm wheels: 74.1 rad/s, at 2.6 PWM
+    # per rad/s above the 22 of the dead band; ramping and braking at a third of the
+    # tyres' 13.2 m/s²
+    assert first.max_pwm == round(22 + 2.6 * 0.75 * 1.58 / 0.016) == 215
+    assert first.accel == pytest.approx(2.6 * 0.33 * 13.2 / 0.016)
+    assert first.decel_mps2 == last.decel_mps2 == pytest.approx(0.33 * 13.2)
+    p, _, _ = planner(top_speed_mps=1.0, traction_mps2=6.0)  # another mouse's limits
+    slower = p.speedrun_moves(L_PATH)[0]
+    assert slower.max_pwm == round(22 + 2.6 * 0.75 * 1.0 / 0.016)
+    assert slower.decel_mps2 == pytest.approx(0.33 * 6.0)
+
+
+def test_speedrun_speeds_set_in_si_units_are_driven_as_set():
+    config = FirmwareConfig(speedrun_speed_mps=2.0, speedrun_accel_mps2=3.0,
+                            speedrun_decel_mps2=4.0)
+    profile = config.speedrun_profile()
+    assert (profile.cruise_mps, profile.accel_mps2, profile.decel_mps2) == (2.0, 3.0, 4.0)
+    assert config.pwm_for_speed(2.0) == 255  # beyond full PWM: full PWM
+    assert config.pwm_for_speed(0.5) == round(22 + 2.6 * 0.5 / 0.016)
+    with pytest.raises(ValueError, match="speedrun_speed_mps"):
+        FirmwareConfig(speedrun_speed_mps=0.0)
 
 
 def test_without_smooth_turns_the_speedrun_stops_and_spins():

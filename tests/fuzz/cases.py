@@ -116,7 +116,7 @@ TABLE_KEYS = {
               "encoder_counts_per_rev", "motor_no_load_rpm"],
     "sim.tof": ["sensors", "front_part", "side_part", "noise_scale", "bias_mm",
                 "dropout_probability", "rays"],
-    "firmware": ["strategy", "base_pwm", "speedrun_pwm", "turn_pwm", "min_pwm", "wall_kp",
+    "firmware": ["strategy", "base_pwm", "speedrun_speed_mps", "turn_pwm", "min_pwm", "wall_kp",
                  "wall_ki", "wall_limit_pwm", "enc_kp", "heading_trust", "celebration_s",
                  "search_turn_radius_cells", "front_reliable_mm", "geometry"],
     "halfsize": ["base_pwm", "turn_pwm", "accel_pwm_per_s"],
