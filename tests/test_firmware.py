@@ -35,68 +35,72 @@ def firmware_for(maze, **changes) -> MouseFirmware:
     return MouseFirmware(FirmwareConfig(geometry=geometry(maze), **changes))
 
 
-class LossyMouse(KinematicMouse):
-    """The kinematic mouse whose every ranging is lost (reads out of range) with
-    probability ``loss``, each sensor on its own, from a seeded stream."""
+class FaultyRangingMouse(KinematicMouse):
+    """The kinematic mouse whose parts' fresh rangings :meth:`fault` may change, from a
+    seeded stream."""
+
+    def __init__(self, maze, seed: int = 0):
+        super().__init__(maze)
+        self.rng = random.Random(seed)
+
+    def readings(self):
+        fresh = self.t >= self._next_tof
+        readings = super().readings()
+        if fresh:
+            self.fault(self._tof)
+            readings = readings._replace(tof_mm=dict(self._tof))
+        return readings
+
+    def fault(self, tof: dict) -> None:
+        raise NotImplementedError
+
+
+class LossyMouse(FaultyRangingMouse):
+    """Every ranging lost (reads out of range) with probability ``loss``, each sensor on
+    its own."""
 
     def __init__(self, maze, loss: float, seed: int = 0):
-        super().__init__(maze)
-        self.loss, self.rng, self.lost = loss, random.Random(seed), 0
+        super().__init__(maze, seed)
+        self.loss, self.lost = loss, 0
 
-    def readings(self):
-        fresh = self.t >= self._next_tof
-        readings = super().readings()
-        if fresh:
-            for name, code in (("front", 8190), ("left", 255), ("right", 255)):
-                if self.rng.random() < self.loss:
-                    self._tof[name] = code
-                    self.lost += 1
-            readings = readings._replace(tof_mm=dict(self._tof))
-        return readings
+    def fault(self, tof: dict) -> None:
+        for name, code in (("front", 8190), ("left", 255), ("right", 255)):
+            if self.rng.random() < self.loss:
+                tof[name] = code
+                self.lost += 1
 
 
-class CrosstalkMouse(KinematicMouse):
-    """The kinematic mouse whose front part, on a ``share`` of its rangings (seeded),
-    reads two crosstalk rangings in a row: short, and 35 to 50 mm apart."""
+class CrosstalkMouse(FaultyRangingMouse):
+    """The front part, on a ``share`` of its rangings, reads two crosstalk rangings in a
+    row: short, and 35 to 50 mm apart."""
 
     def __init__(self, maze, share: float, seed: int = 0):
-        super().__init__(maze)
-        self.share, self.rng, self.pairs, self._second = share, random.Random(seed), 0, None
+        super().__init__(maze, seed)
+        self.share, self.pairs, self._second = share, 0, None
 
-    def readings(self):
-        fresh = self.t >= self._next_tof
-        readings = super().readings()
-        if fresh:
-            if self._second is not None:
-                self._tof["front"], self._second = self._second, None
-            elif self.rng.random() < self.share:
-                first = self.rng.uniform(30, 90)
-                self._tof["front"] = round(first)
-                self._second = round(first + self.rng.uniform(35, 50))
-                self.pairs += 1
-            readings = readings._replace(tof_mm=dict(self._tof))
-        return readings
+    def fault(self, tof: dict) -> None:
+        if self._second is not None:
+            tof["front"], self._second = self._second, None
+        elif self.rng.random() < self.share:
+            first = self.rng.uniform(30, 90)
+            tof["front"] = round(first)
+            self._second = round(first + self.rng.uniform(35, 50))
+            self.pairs += 1
 
 
-class SideCrosstalkMouse(KinematicMouse):
-    """The kinematic mouse whose side parts, on a ``share`` of their rangings (seeded),
-    read one spurious short return (20 to 60 mm, as near as a wall of the cell) where
-    they see an opening."""
+class SideCrosstalkMouse(FaultyRangingMouse):
+    """The side parts, on a ``share`` of their rangings, read one spurious short return
+    (20 to 60 mm, as near as a wall of the cell) where they see an opening."""
 
     def __init__(self, maze, share: float, seed: int = 0):
-        super().__init__(maze)
-        self.share, self.rng, self.spikes = share, random.Random(seed), 0
+        super().__init__(maze, seed)
+        self.share, self.spikes = share, 0
 
-    def readings(self):
-        fresh = self.t >= self._next_tof
-        readings = super().readings()
-        if fresh:
-            for name in ("left", "right"):
-                if self._tof[name] in OUT_OF_RANGE and self.rng.random() < self.share:
-                    self._tof[name] = round(self.rng.uniform(20, 60))
-                    self.spikes += 1
-            readings = readings._replace(tof_mm=dict(self._tof))
-        return readings
+    def fault(self, tof: dict) -> None:
+        for name in ("left", "right"):
+            if tof[name] in OUT_OF_RANGE and self.rng.random() < self.share:
+                tof[name] = round(self.rng.uniform(20, 60))
+                self.spikes += 1
 
 
 def fly(maze, firmware, seconds=400.0, press_after_s=0.5, mouse=None):
