@@ -75,12 +75,15 @@ out-of-range reading is then an opening, not one lost ranging, and a side readin
 counts for a cell once that long after the sensor entered it."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
-WEAK_WALL_CHECK_PERIODS = 10
-"""A side wall believed on the way in on weak evidence gives way to a pass of at least
-this many control periods (20 ms, most of a side ranging): one decided from fewer than
-DOUBTFUL_PERIODS of votes (the sense point's last confirmed reading: a half-size cell
-leaves room for about one ranging before it), or on votes of which some were a
-spurious short ranging's, taken back since."""
+WEAK_WALL_CHECK_PERIODS = 5
+"""A side wall or opening believed on the way in on weak evidence gives way to a pass of
+at least this many control periods (10 ms; the votes begin a ranging period after the
+sensor entered the cell, so each is of a ranging taken wholly inside it): a wall decided
+from fewer than DOUBTFUL_PERIODS of votes or an opening from none (the sense point's
+last reading: a half-size cell leaves room for about one ranging before it, a turn
+just before it for none; uk2009q, contest world, seed 2: a lost ranging there, an
+opening believed, and the pass's 8 periods of wall left unheard), or one decided on
+votes of which some were a spurious short ranging's, taken back since."""
 DOUBTFUL_PERIODS = 2
 """A wall decided on the way in from fewer control periods of votes than this (none
 counted: the sense point's own reading) is doubted first when there is no path."""

@@ -79,7 +79,7 @@ from .hal import (
 from .motion import BackOff, Celebration, Motion, SmoothTurn, Spin, Straight
 from .odometry import Odometry
 from .planner import ARRIVED, Planner
-from .sensing import LEFT, RIGHT, WallSensing
+from .sensing import FRONT, LEFT, RIGHT, WallSensing
 from .steering import Steering
 from .wallmap import HEADING_NAMES, WallMap, step, wall_key
 
@@ -132,6 +132,9 @@ class MouseFirmware:
         """Directions out of the cell just entered that are open on no votes (seen at
         the sense point only, or not yet): the mouse stops and turns in place there
         rather than turning smoothly into what may be a wall."""
+        self._weak_openings: set[tuple[int, int, int]] = set()
+        """Side openings believed on no votes, until the pass of their cell has its say
+        (as doubtful walls, they give way to a short one)."""
         self._turning_into: tuple[Straight, int, int] | None = None
         """A smooth turn decided at the sense point and not yet begun: (the straight
         that turns, quarter turns clockwise, the side sensor of that side)."""
@@ -248,6 +251,8 @@ class MouseFirmware:
         self._resync_along(readings, straight, travelled)
         if self.state == DRIVE and self.phase != RACE and straight.turn_m is None:
             self._wall_ahead_check(readings, straight, travelled)
+        if self.state == DRIVE and self.phase != RACE:
+            self._wall_gone_check(readings, straight, travelled)
         if self.state == DRIVE and (straight.stop_m is not None or straight.turn_m is not None):
             self._front_correction(straight)
         if self.phase != RACE:
@@ -386,6 +391,28 @@ class MouseFirmware:
             return None
         return math.copysign(abs(error) - deadband, error)
 
+    def _wall_gone_check(self, readings: Readings, straight: Straight,
+                         travelled: float) -> None:
+        """A wall ahead believed on one ranging's word (doubtful: a crosstalk return
+        among lost rangings) that a fresh ranging sees past, in range and beyond it by
+        WALL_AHEAD_MARGIN_CELLS, is open, as it would have been had that ranging come
+        before the sense point: nothing stands nearer than a ranging reaches
+        (alljapan-016-1995-exp-fin, contest world, seed 2: an 81 mm return between two
+        lost rangings, the wall 670 mm on). The next decision replans."""
+        odo, sensing = self.odometry, self.sensing
+        front = readings.tof_mm.get("front")
+        key = wall_key(odo.cell, odo.heading)
+        if (front is None or front in NO_RANGING_MM or not sensing.front_fresh
+                or key not in self._doubtful or self.walls.wall(odo.cell, odo.heading) is not True):
+            return
+        cell_m = self.config.geometry.cell_m
+        boundary_m = self._centre_m(straight) + cell_m / 2
+        to_wall_mm = (boundary_m - travelled) * MM_PER_M - sensing.front_to_boundary_mm
+        if front - to_wall_mm > WALL_AHEAD_MARGIN_CELLS * cell_m * MM_PER_M:
+            self.walls.set_wall(odo.cell, odo.heading, False)
+            del self._doubtful[key]
+            self.walls_corrected += 1
+
     def _centre_m(self, straight: Straight) -> float:
         """How far along ``straight`` the centre of the cell the mouse is in lies."""
         return (straight.next_sense_m - self.sensing.sense_offset_m
@@ -489,7 +516,9 @@ class MouseFirmware:
             seen = votes.decide(SIDE_WALL_SHARE)
             direction = (heading + side) % 4
             key = wall_key(cell, direction)
-            weak = key in self._doubtful or votes.retracted  # believed on little, or a spike
+            # believed on little, or on a spurious ranging's votes
+            weak = key in self._doubtful or key in self._weak_openings or votes.retracted
+            self._weak_openings.discard(key)
             needed = WEAK_WALL_CHECK_PERIODS if weak else CHECK_MIN_PERIODS
             if votes.periods < needed or seen and not votes.decide(PASS_WALL_SHARE):
                 continue
@@ -553,6 +582,8 @@ class MouseFirmware:
                     self._doubtful.pop(key, None)
                 if not (present or periods or at_centre):
                     self._unsure_openings.add(direction)
+                    if turn != FRONT:
+                        self._weak_openings.add(key)
         if not at_centre:  # it came in from behind
             self.walls.set_wall(cell, (heading + 2) % 4, False)
         self.walls.visit(cell)

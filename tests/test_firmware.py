@@ -26,7 +26,8 @@ from controllers.firmware import (
 )
 from controllers.hal import Command, Readings
 from controllers.motion import SmoothTurn, Straight
-from controllers.wallmap import step
+from controllers.sensing import LEFT, RIGHT, PassedCell, Votes
+from controllers.wallmap import step, wall_key
 from mousesim import mazegen
 from mousesim.maze import Maze
 
@@ -451,6 +452,85 @@ def test_a_wall_misread_on_the_way_in_is_corrected_when_the_cell_is_passed():
     # passed from end to end: the whole pass saw the wall again
     assert firmware.walls.wall(cell, west) is True
     assert firmware.walls_corrected == 1
+
+
+def _misread_at_sense_points(firmware, maze, misread):
+    """Each sense point's reading of the walls, with ``misread(cell, direction, turn,
+    present, periods)`` returning what the sensing says instead (or None: as read)."""
+    original = firmware.sensing.cell_walls
+    changed = []
+
+    def reading(readings, at_centre, sense_m=None):
+        walls = original(readings, at_centre, sense_m)
+        if at_centre:
+            return walls
+        cell, heading = firmware.odometry.cell, firmware.odometry.heading
+        out = []
+        for turn, present, periods in walls:
+            instead = misread(cell, (heading + turn) % 4, turn, present, periods)
+            if instead is not None and instead != (present, periods):
+                changed.append((cell, (heading + turn) % 4))
+                present, periods = instead
+            out.append((turn, present, periods))
+        return out
+
+    firmware.sensing.cell_walls = reading
+    return changed
+
+
+def _short_pass(firmware, cell, heading, wall_votes: int, periods: int, retracted: int = 0):
+    """The pass of ``cell`` (entered facing ``heading``) cut short by a turn: its left
+    side's votes, ``wall_votes`` of ``periods`` seeing a wall."""
+    left, right = Votes(), Votes()
+    for i in range(periods):
+        left.add(i < wall_votes)
+        right.add(False)
+    left.retracted = retracted
+    firmware.sensing.passed = PassedCell({LEFT: left, RIGHT: right}, 0.0)
+    firmware._passing = (cell, heading)
+    firmware._check_passed_walls(ended=True)
+
+
+def test_a_side_decided_on_little_gives_way_to_a_short_pass():
+    """Out of a turn just before the sense point, a lost side ranging: the side is
+    believed open on no votes (uk2009q, contest world, seed 2), and the turn that
+    follows cuts the pass to 8 periods, all of a wall. Weak evidence gives way to such a
+    pass; a side decided on the way in on many votes does not (CHECK_MIN_PERIODS)."""
+    maze = mazegen.generate(7, 6, 6)
+    cell, north, west = (1, 3), 0, 3
+    for weak in (True, False):
+        firmware = firmware_for(maze)
+        firmware.walls.set_wall(cell, west, False)
+        if weak:
+            firmware._weak_openings.add(wall_key(cell, west))
+        _short_pass(firmware, cell, north, wall_votes=8, periods=8)
+        assert firmware.walls.wall(cell, west) is weak
+    # a wall decided on votes a spurious ranging made, taken back since: the same
+    firmware = firmware_for(maze)
+    firmware.walls.set_wall(cell, west, True)
+    _short_pass(firmware, cell, north, wall_votes=0, periods=11, retracted=13)
+    assert firmware.walls.wall(cell, west) is False
+    firmware = firmware_for(maze)
+    firmware.walls.set_wall(cell, west, True)
+    _short_pass(firmware, cell, north, wall_votes=0, periods=11)
+    assert firmware.walls.wall(cell, west) is True
+
+
+def test_a_wall_ahead_believed_on_one_ranging_is_opened_by_one_that_sees_past_it():
+    """A crosstalk return among lost front rangings: a wall ahead believed on one
+    ranging's word (doubtful) at every sense point where there is none. The next fresh
+    ranging that reaches beyond it opens it again."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    changed = _misread_at_sense_points(
+        firmware, maze, lambda cell, d, turn, present, periods:
+        (True, 1) if turn == 0 and not maze.has_wall(cell, d) else None)
+    _, _, cells = fly(maze, firmware)
+    t = firmware.telemetry()
+    assert len(changed) >= 5
+    assert t.phase == DONE, t.message
+    assert believed_walls_are_true(t, maze)
+    assert firmware.walls_corrected >= len(set(changed))
 
 
 def test_a_side_wall_misread_where_the_mouse_stops_or_turns_is_corrected_there():
