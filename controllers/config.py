@@ -242,11 +242,15 @@ SPEEDRUN_TOP_SPEED_SHARE = 0.75
 """The speedrun cruises at this share of the mouse's top speed (Geometry.top_speed_mps):
 the rest is headroom for the PIDs to steer with, and for a battery that sags under load
 (the contest world's 0.3 Ohm: some tenths of a volt of 7.4 under a hard start)."""
-SPEEDRUN_GRIP_SHARE = 0.33
+SPEEDRUN_GRIP_SHARE = 0.2
 """The speedrun accelerates and brakes at this share of what the tyres hold
-(Geometry.traction_mps2): the PWM ramp leads the wheels by the motors' lag, and a ramp
-of 1,800 PWM per second (11 m/s² asked) already makes the encoders over-count (0.7% on
-the classic mouse, a full-PWM start 3.8%: models/README.md)."""
+(Geometry.traction_mps2, on the nominal floor). The PWM ramp leads the wheels by the
+motors' lag (a ramp of 1,800 PWM per second already makes the encoders over-count: 0.7%
+on the classic mouse, a full-PWM start 3.8%: models/README.md); a floor panel may hold
+a fifth less (the contest world's floor_friction_spread); and a tyre that slips more
+than the other makes the encoders see a turn the mouse did not make, which the encoder
+PID then steers into (a 5x3 generated maze, 7, contest world: at a third of the grip
+14 degrees off in 0.3 s out of the start, into the wall)."""
 SPEEDRUN_SETTLE_S = 0.1
 """Seconds a speedrun loses per straight run to settling, in its estimate."""
 CRUISE_MIN_SAMPLES = 200
