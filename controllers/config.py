@@ -238,10 +238,14 @@ BUDGET_SPARE_S = 10.0
 """Seconds kept in hand when the return and the speedrun are budgeted."""
 FIRST_SPIN_GUESS_S = 1.0
 """An in-place turn's time before the first one has been timed (s)."""
-SPEEDRUN_TOP_SPEED_SHARE = 0.75
+SPEEDRUN_TOP_SPEED_SHARE = 0.6
 """The speedrun cruises at this share of the mouse's top speed (Geometry.top_speed_mps):
 the rest is headroom for the PIDs to steer with, and for a battery that sags under load
-(the contest world's 0.3 Ohm: some tenths of a volt of 7.4 under a hard start)."""
+(the contest world's 0.3 Ohm: some tenths of a volt of 7.4 under a hard start). The
+wall centering sets it: its side rangings come every 25 ms, 34 mm apart at 1.35 m/s, so
+it lags further behind the wall the faster the mouse goes (japan2016-ef, contest world,
+seed 1: at 75% a heading 7 degrees off out of a turn took the mouse into the wall along
+a straight at 1.35 m/s; at 60%, 1.1 m/s, it raced)."""
 SPEEDRUN_GRIP_SHARE = 0.2
 """The speedrun accelerates and brakes at this share of what the tyres hold
 (Geometry.traction_mps2, on the nominal floor). The PWM ramp leads the wheels by the

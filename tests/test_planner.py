@@ -75,15 +75,15 @@ def test_the_speedrun_is_straights_into_smooth_turns():
     assert first.end_m == pytest.approx(2 * 0.18) and first.into_turn and not first.search
     assert turn.turn == 1  # right, from north to east
     assert last.end_m == pytest.approx(0.18) and not last.into_turn
-    # cruising at 75% of the 1.58 m/s top speed on 16 mm wheels: 74.1 rad/s, at 2.6 PWM
+    # cruising at 60% of the 1.58 m/s top speed on 16 mm wheels: 59.3 rad/s, at 2.6 PWM
     # per rad/s above the 22 of the dead band; ramping and braking at a fifth of the
     # tyres' 13.2 m/s²
-    assert first.max_pwm == round(22 + 2.6 * 0.75 * 1.58 / 0.016) == 215
+    assert first.max_pwm == round(22 + 2.6 * 0.6 * 1.58 / 0.016) == 176
     assert first.accel == pytest.approx(2.6 * 0.2 * 13.2 / 0.016)
     assert first.decel_mps2 == last.decel_mps2 == pytest.approx(0.2 * 13.2)
     p, _, _ = planner(top_speed_mps=1.0, traction_mps2=6.0)  # another mouse's limits
     slower = p.speedrun_moves(L_PATH)[0]
-    assert slower.max_pwm == round(22 + 2.6 * 0.75 * 1.0 / 0.016)
+    assert slower.max_pwm == round(22 + 2.6 * 0.6 * 1.0 / 0.016)
     assert slower.decel_mps2 == pytest.approx(0.2 * 6.0)
 
 

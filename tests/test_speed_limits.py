@@ -57,7 +57,7 @@ def test_the_top_speed_the_firmware_is_given_is_what_drive_measures(scale):
     assert config.geometry.top_speed_mps == pytest.approx(measured, rel=0.03)
     # the speedrun cruises below it, with room to steer
     cruise = config.speedrun_profile().cruise_mps
-    assert 0.6 * measured < cruise < 0.9 * measured
+    assert 0.5 * measured < cruise < 0.9 * measured
 
 
 @pytest.mark.parametrize("scale", ["classic", "halfsize"])
