@@ -239,7 +239,7 @@ def test_the_speed_profile_runs_to_the_reports_speedrun_distance(recorded):
     assert profile[0, 0] == pytest.approx(0.0, abs=1e-6)
     assert np.all(np.diff(profile[:, 0]) >= -1e-9)  # distance only grows
     assert 0.9 * report["speedrun"]["max_speed_mps"] < profile[:, 1].max() <= (
-        report["speedrun"]["max_speed_mps"] + 1e-5)
+        report["speedrun"]["max_speed_mps"] + 5e-5)  # the report rounds to 0.1 mm/s
     # a tick for each cell entered on the way, the start's included
     (_, ticks), = [row for row in _rows(path, "/speedrun/cells", "LineStrips2D:strips")][-1:]
     assert len(ticks) == len(report["speedrun"]["path"])
