@@ -1,7 +1,11 @@
-"""What the benchmark scripts share: timing medians and writing BENCHMARKS.md sections."""
+"""What the benchmark scripts share: timing medians, writing BENCHMARKS.md sections and
+keeping a long benchmark's missions as they finish."""
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import platform
 import re
 import statistics
@@ -16,12 +20,68 @@ HEADER = "# Benchmarks\n\nEach section is written by the script it names; rerun 
 
 
 def machine() -> str:
-    import os
-
     import mujoco
 
     return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
             f"Python {platform.python_version()}, MuJoCo {mujoco.__version__}")
+
+
+CODE_FOLDERS = ("controllers", "mousesim", "models")
+"""What a mission's outcome depends on, beside its maze, config and seed."""
+
+
+def code_fingerprint() -> str:
+    """A hash of every file in CODE_FOLDERS and of the Python and MuJoCo versions: two
+    missions with the same maze, config and seed and the same fingerprint are the same
+    mission, bit for bit."""
+    import mujoco
+
+    digest = hashlib.sha256(f"{platform.python_version()} {mujoco.__version__}".encode())
+    for folder in CODE_FOLDERS:
+        for path in sorted((ROOT / folder).rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts:
+                digest.update(str(path.relative_to(ROOT)).encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+class MissionStore:
+    """Mission reports kept as they finish, one JSON line each, so that a benchmark
+    stopped part way (interrupted, killed, out of time) goes on where it stopped. A
+    kept report is used again only for a maze file of the same content, run with the
+    same ``setting`` (the config and seed, as text) on the same code."""
+
+    def __init__(self, path: Path, setting: str):
+        self.path = path
+        self._setting = hashlib.sha256(f"{code_fingerprint()}\n{setting}".encode()).hexdigest()
+        if path.exists() and not path.read_bytes().endswith(b"\n") and path.stat().st_size:
+            with path.open("a") as out:  # a kill cut the last line short: start a new one
+                out.write("\n")
+
+    def key(self, maze_file: Path) -> str:
+        return hashlib.sha256(self._setting.encode() + maze_file.read_bytes()).hexdigest()
+
+    def kept(self, files: list[Path]) -> dict[Path, dict]:
+        """The kept reports of ``files``, by file. A line cut short by a kill is skipped."""
+        wanted = {self.key(f): f for f in files}
+        found: dict[Path, dict] = {}
+        if not self.path.exists():
+            return found
+        for line in self.path.read_text().splitlines():
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if entry.get("key") in wanted:
+                found[wanted[entry["key"]]] = entry["report"]
+        return found
+
+    def add(self, maze_file: Path, report: dict) -> None:
+        """Keep ``report`` at once: written and flushed to the disk before the next."""
+        with self.path.open("a") as out:
+            out.write(json.dumps({"key": self.key(maze_file), "report": report}) + "\n")
+            out.flush()
+            os.fsync(out.fileno())
 
 
 def write_section(name: str, body: str) -> None:
@@ -31,7 +91,17 @@ def write_section(name: str, body: str) -> None:
     pattern = re.compile(re.escape(start) + ".*?" + re.escape(end), re.S)
     text = pattern.sub(lambda _: block, text) if pattern.search(text) else (
         text.rstrip() + "\n\n" + block + "\n")
-    BENCHMARKS.write_text(text)
+    write_atomic(BENCHMARKS, text)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """``path`` holds ``text`` whole or is left as it was: written beside it, then
+    renamed over it, keeping the old file's permissions (or the umask's)."""
+    part = path.with_name(path.name + ".part")
+    part.write_text(text)
+    if path.exists():
+        os.chmod(part, path.stat().st_mode & 0o7777)
+    os.replace(part, path)
 
 
 def median_time(fn, repeats: int) -> float:

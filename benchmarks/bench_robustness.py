@@ -14,7 +14,11 @@ world (mousesim/worlds.py) over ten seeds. The samples (fixed, sorted file lists
 - ``stated``: every 5th classic file, every half-size file, 20 generated;
 - ``full``: every solvable shared maze and 50 generated.
 
-It takes about (runs x median wall time) / cores: printed before each setting.
+It takes about (runs x median wall time) / cores; the table's wall time is the
+missions' wall times summed over the workers. Each mission's report is kept as it
+finishes (out/robustness-*.runs.jsonl): a run stopped part way (Ctrl-C, a kill, the
+machine's time) goes on where it stopped when the same command is run again on the
+same code (``--fresh`` runs everything again).
 """
 
 from __future__ import annotations
@@ -22,13 +26,23 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
-import time
 from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import BENCHMARKS, OUT, SHARED, generated, machine, solvable, write_section  # noqa: E402
+from _common import (  # noqa: E402
+    BENCHMARKS,
+    OUT,
+    SHARED,
+    MissionStore,
+    generated,
+    machine,
+    solvable,
+    write_atomic,
+    write_section,
+)
 
 from mousesim import batch  # noqa: E402
 from mousesim.batch import pct  # noqa: E402
@@ -162,11 +176,47 @@ def failure_reasons(reports: list[dict]) -> str:
     return "; ".join(f"{k} ({n})" for k, n in kinds.most_common(3)) or "-"
 
 
+def run_setting(name: str, changes: dict, seed: int, files: list[Path], jobs: int,
+                fresh: bool = False) -> str:
+    """One setting's missions (those kept from an earlier, stopped run of the same code
+    skipped unless ``fresh``), their reports in out/, and its table row."""
+    slug = name.split(" (")[0].replace(" ", "-").replace("/", "")
+    config = config_for(changes)
+    store = MissionStore(OUT / f"robustness-{slug}.runs.jsonl", f"{config!r} seed={seed}")
+    kept = {} if fresh else store.kept(files)
+    todo = [f for f in files if f not in kept]
+    done = [len(kept)]
+
+    by_name = {str(f): f for f in todo}
+
+    def progress(report):
+        store.add(by_name[report["file"]], report)
+        done[0] += 1
+        print(f"\r{name}: {done[0]}/{len(files)}", end="", file=sys.stderr)
+
+    if kept:
+        print(f"{name}: {len(kept)} of {len(files)} missions kept from before", file=sys.stderr)
+    new = iter(batch.run_batch(todo, config, seed=seed, jobs=jobs, progress=progress))
+    reports = [kept[f] if f in kept else next(new) for f in files]
+    print(file=sys.stderr)
+    write_atomic(OUT / f"robustness-{slug}.json", json.dumps(reports, indent=1))
+    s = batch.summary(reports)
+    minutes = sum(r.get("wall_time_s") or 0 for r in reports) / jobs / 60
+    row = (f"| {name} | {s['runs']} | {pct(s['success_rate'])} | {pct(s['no_touch_rate'])} "
+           f"| {pct(s['wall_map_exact_rate'])} | {pct(s['speedrun_shortest_rate'])} "
+           f"| {s['median_explore_time_s']} | {s['median_speedrun_time_s']} "
+           f"| {failure_reasons(reports)} | {minutes:.1f} |")
+    print(row, file=sys.stderr)
+    return row
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--sample", choices=("quick", "stated", "full"), default="stated")
     parser.add_argument("--only", nargs="+", metavar="NAME", help="settings to run")
     parser.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    parser.add_argument("--fresh", action="store_true",
+                        help="run every mission again, not only those not kept from before")
     args = parser.parse_args()
     OUT.mkdir(exist_ok=True)
     files = sample(args.sample)
@@ -177,30 +227,16 @@ def main() -> None:
              "| setting | runs | success | no touch | exact wall map | shortest speedrun "
              "| median explore (s) | median speedrun (s) | failures | wall time (min) |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    for name, (changes, seed) in settings.items():
-        start = time.perf_counter()
-        done = [0]
-
-        def progress(report, name=name, done=done):
-            done[0] += 1
-            print(f"\r{name}: {done[0]}/{len(files)}", end="", file=sys.stderr)
-
-        reports = batch.run_batch(files, config_for(changes), seed=seed, jobs=args.jobs,
-                                  progress=progress)
-        print(file=sys.stderr)
-        slug = name.split(" (")[0].replace(" ", "-").replace("/", "")
-        (OUT / f"robustness-{slug}.json").write_text(json.dumps(reports, indent=1))
-        s = batch.summary(reports)
-        row = (f"| {name} | {s['runs']} | {pct(s['success_rate'])} | {pct(s['no_touch_rate'])} "
-               f"| {pct(s['wall_map_exact_rate'])} | {pct(s['speedrun_shortest_rate'])} "
-               f"| {s['median_explore_time_s']} | {s['median_speedrun_time_s']} "
-               f"| {failure_reasons(reports)} | {(time.perf_counter() - start) / 60:.1f} |")
-        lines.append(row)
-        print(row, file=sys.stderr)
-    if args.only:  # the other settings' rows stay as they were measured
-        lines = _merged(lines, args.sample)
-    write_section(f"robustness-{args.sample}", "\n".join(lines))
-    print("\n".join(lines))
+    jobs = max(1, args.jobs or os.cpu_count() or 1)
+    try:
+        for name, (changes, seed) in settings.items():
+            lines.append(run_setting(name, changes, seed, files, jobs, fresh=args.fresh))
+            # each row lands as its setting ends; the rows of the others stay as they were
+            write_section(f"robustness-{args.sample}", "\n".join(_merged(lines, args.sample)))
+    except KeyboardInterrupt:
+        sys.exit(f"\ninterrupted: the missions that finished are kept in {OUT}/*.runs.jsonl;"
+                 " run the same command again to go on")
+    print("\n".join(_merged(lines, args.sample)))
 
 
 def _merged(lines: list[str], sample_name: str) -> list[str]:
