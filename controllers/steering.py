@@ -99,7 +99,12 @@ class Steering:
             since = odo.t - self._last_side_t if self._last_side is not None else dt
             self._last_side = sides
             self._last_side_t = odo.t
-            self._wall_steer = self.wall_pid.update(0.0, offset_mm / MM_PER_M, max(since, dt))
+            # each side's reading is its part's average over a ranging window, so the
+            # offset moves no faster than over one, even when the two sides' rangings
+            # end a period apart: a derivative over that period would kick the steering
+            # to its limit and hold it there until the next ranging
+            self._wall_steer = self.wall_pid.update(0.0, offset_mm / MM_PER_M,
+                                                    max(since, self.side_ranging_s))
             if clear_of_posts():
                 odo.lateral.range(offset_mm / MM_PER_M, mode == BOTH)
             if mode == BOTH and abs(offset_mm) < self.centred_mm:

@@ -39,6 +39,27 @@ def test_the_wall_pids_output_shrinks_above_its_speed():
     assert at_twice == pytest.approx(at_search / 2)
 
 
+def test_two_sides_ranged_a_period_apart_give_the_derivative_over_a_ranging():
+    """Each side's reading is its part's average over a ranging window: when the right
+    ranging ends a period after the left, the offset's change between the two is
+    over a ranging window, not a control period (which made the derivative 12 times
+    too large, the steering saturated and held until the next ranging)."""
+    s, odometry = steering()
+    config = FirmwareConfig()
+    period_s = 0.002
+    first = Readings(t_ms=0, tof_mm={"left": 56, "right": 56}, encoders=(0, 0))
+    odometry.update(first)
+    s.update(first, period_s, 0, 0.4, lambda: True)
+    right_ranged = Readings(t_ms=2, tof_mm={"left": 56, "right": 58}, encoders=(0, 0))
+    odometry.update(right_ranged)
+    steer = s.update(right_ranged, period_s, 0, 0.4, lambda: True)
+    offset_m = (58 - 56) / 2 / 1000
+    ranging_s = config.geometry.side_ranging_s
+    expected = -config.wall_kp * offset_m - config.wall_kd * offset_m / ranging_s
+    assert steer == pytest.approx(expected)
+    assert abs(steer) < config.wall_limit_pwm / 2
+
+
 def test_without_walls_the_encoder_pid_holds_the_heading():
     s, odometry = steering()
     r = Readings(t_ms=0, tof_mm={"left": 8190, "right": 8190}, encoders=(0, 0))
