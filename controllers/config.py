@@ -364,7 +364,8 @@ class FirmwareConfig:
     wall_limit_pwm: float = 25.0
     heading_trust: float = 0.02
     """Share of the encoder heading's error taken out per side ranging while centred
-    between two walls."""
+    between two walls, at ``wall_pid_speed_mps``; faster, a ranging takes out as much
+    as the rangings of the same distance at that speed would."""
     wall_pid_speed_mps: float = 0.4
     """Speed the wall PID gains are for (in a 180 mm cell; half that in a half-size maze)."""
     enc_kp: float = 1.5

@@ -109,8 +109,10 @@ class Steering:
                 odo.lateral.range(offset_mm / MM_PER_M, mode == BOTH)
             if mode == BOTH and abs(offset_mm) < self.centred_mm:
                 # centred between two walls: on average the mouse faces the corridor,
-                # so the encoder heading drifts back to it slowly
-                odo.trust_heading(self.heading_trust)
+                # so the encoder heading drifts back to it slowly, by the metre: a
+                # ranging above the wall PID's speed is of a longer stretch driven
+                rangings = max(1.0, speed_mps / self.reference_speed_mps)
+                odo.trust_heading(1 - (1 - self.heading_trust) ** rangings)
         steer = self._wall_steer * min(1.0, self.reference_speed_mps
                                        / max(speed_mps, SLOWEST_SPEED_MPS))
         # steer > 0 turns left (anticlockwise): not beyond the steering limit

@@ -60,6 +60,27 @@ def test_two_sides_ranged_a_period_apart_give_the_derivative_over_a_ranging():
     assert abs(steer) < config.wall_limit_pwm / 2
 
 
+@pytest.mark.parametrize("speed_mps, rangings", [(0.4, 40), (0.8, 20), (1.2, 14)])
+def test_between_two_walls_the_heading_is_trusted_by_the_metre(speed_mps, rangings):
+    """Centred between two walls the encoder heading drifts back to the corridor's: a
+    share per ranging at the wall PID's speed, as much per metre faster (a speedrun
+    ranges a third as often per metre at 1.2 m/s and must not keep three times the
+    error a turn left)."""
+    s, odometry = steering()
+    config = FirmwareConfig()
+    start_error = 0.05
+    odometry.theta += start_error
+    metres = 40 * config.wall_pid_speed_mps * config.geometry.side_ranging_s
+    for i in range(rangings):
+        left, right = (56, 56) if i % 2 else (55, 57)  # fresh, and centred
+        r = Readings(t_ms=25 * i, tof_mm={"left": left, "right": right}, encoders=(0, 0))
+        odometry.update(r)
+        s.update(r, 0.002, 0, speed_mps, lambda: True)
+    driven = rangings * speed_mps * config.geometry.side_ranging_s
+    per_metre = (1 - config.heading_trust) ** (40 / metres)
+    assert odometry.heading_error() == pytest.approx(start_error * per_metre**driven, rel=0.02)
+
+
 def test_without_walls_the_encoder_pid_holds_the_heading():
     s, odometry = steering()
     r = Readings(t_ms=0, tof_mm={"left": 8190, "right": 8190}, encoders=(0, 0))
