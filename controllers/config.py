@@ -219,6 +219,10 @@ ARC_SETTLED_RAD_S = 0.5
 and its yaw rate by less than this."""
 ARC_MAX_LENGTHS = 2.0
 """A smooth turn ends, settled or not, this many profile lengths after its start."""
+ARC_HELD_FACTOR = 3.0
+"""A smooth turn not ended after this many times as long as ARC_MAX_LENGTHS take at
+the turn speed is held: the mouse is wedged against a wall with its wheels slipping,
+which the stall watch cannot see (the encoders turn as driven)."""
 CELEBRATION_BRAKE_TURN = 0.25
 """A celebration's spin out brakes to rest over this much of a turn once half its time
 is up."""

@@ -423,11 +423,16 @@ class MouseFirmware:
         duty drives it: the mouse is pushing against a wall or a post. On a straight
         it read the wall ahead as open: believe a wall at the end of the cell if it is
         past the centre. In a turn (its nose or a corner wedged against a wall it cut
-        too close, or turned into): the turn is given up. Either way it backs off,
+        too close, or turned into), or a smooth turn that goes on far longer than a
+        turn takes, its wheels slipping: the turn is given up. Either way it backs off,
         towards the centre, and decides again. A celebration held spins back the way
         it came (held that way too, it is a turn given up). In the speedrun it has
         crashed: the motors stop, and the run ends, reported, rather than pushing on."""
         move, odo = self.motion.current, self.odometry
+        if move.__class__ is SmoothTurn and move.held(self.motion):
+            self._stall_since = None
+            self._stalled(move)
+            return
         # a straight drives with both motors forward, a turn with either one
         drive = min(left, right) if move.__class__ is Straight else max(abs(left), abs(right))
         if move.__class__ not in STALL_WATCHED or drive <= self.config.min_pwm:
@@ -450,6 +455,11 @@ class MouseFirmware:
         if odo.t - self._stall_since < STALL_S:
             return
         self._stall_since = None
+        self._stalled(move)
+
+    def _stalled(self, move) -> None:
+        """The move under way is held: back off and decide again, or, racing, crashed."""
+        odo = self.odometry
         self.stalls += 1
         if move.__class__ is Celebration and move.held(self.motion):
             self.turn_stalls += 1

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 from .balance import BALANCE_SETTLE_CELLS, MotorBalance
 from .config import (
+    ARC_HELD_FACTOR,
     ARC_KD_S,
     ARC_MAX_LENGTHS,
     ARC_SETTLED_DEG,
@@ -210,6 +211,10 @@ class SmoothTurn:
         self.t0, self.ref = odo.t, odo.encoders
         m.yaw_window.clear()
         m.ahead_m = m.turn_size_m + odo.lateral.ahead_after_turn(self.turn)
+
+    def held(self, m: Motion) -> bool:
+        """Under way for longer than a turn takes (``Motion.arc_held_s``): wedged."""
+        return m.odometry.t - self.t0 > m.arc_held_s
 
     def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
         """The turn's wheel speeds as feedforward (looking ahead by the motors' lag), and
@@ -404,6 +409,10 @@ class Motion:
         """The smooth quarter turn's profile; None when turns are in place."""
         self.turn_speed = (config.search_turn_pwm - config.min_pwm) / config.pwm_per_wheel_rad_s
         """Wheel speed (rad/s) a smooth turn is entered at."""
+        self.arc_held_s = (ARC_HELD_FACTOR * ARC_MAX_LENGTHS * self.arc_profile.length_m
+                           / (self.turn_speed * g.wheel_radius_m)
+                           if self.arc_profile and self.turn_speed > 0 else math.inf)
+        """A smooth turn under way this long is held (ARC_HELD_FACTOR)."""
         self.braking = BrakingCurve(
             min_pwm=config.min_pwm, pwm_per_rad_s=config.pwm_per_wheel_rad_s,
             speed_kp=config.speed_kp, brake_pwm=config.brake_pwm,

@@ -7,7 +7,7 @@ import pytest
 from helpers import open_maze
 from kinematic import CELL, TRACK, KinematicMouse, geometry
 
-from controllers.config import BACK_OFF_MAX_S, FirmwareConfig
+from controllers.config import ARC_HELD_FACTOR, ARC_MAX_LENGTHS, BACK_OFF_MAX_S, FirmwareConfig
 from controllers.hal import Command
 from controllers.motion import BackOff, Celebration, Motion, SmoothTurn, Spin, Straight
 from controllers.odometry import Odometry
@@ -99,6 +99,38 @@ def test_a_smooth_turn_at_speed_ends_on_the_new_centre_line():
     assert mouse.y == pytest.approx(1.5 * CELL, abs=0.004)
     assert abs(math.degrees(math.remainder(mouse.yaw, 2 * math.pi))) < 3.0
     assert layers.motion.stats.longest_arc_s > 0
+
+
+def test_a_smooth_turn_that_goes_on_far_longer_than_a_turn_takes_is_held():
+    """Wedged with its wheels slipping (the gyro turning nothing, the wheels' mean not
+    moving on), a smooth turn never reaches its end; the stall watch, which sees the
+    wheels turn, cannot tell. Once under way ARC_HELD_FACTOR times as long as its
+    ARC_MAX_LENGTHS take at the turn speed it is held; a free turn ends well before."""
+    free = Layers(open_maze(3, 3))
+    free.motion.run(Straight(70, 600.0, end_m=CELL, into_turn=True), SmoothTurn(1),
+                    Straight(70, 600.0, end_m=CELL))
+    free.run_until_idle()
+    motion, config = free.motion, free.config
+    turn_speed_mps = ((config.search_turn_pwm - config.min_pwm) / config.pwm_per_wheel_rad_s
+                      * config.geometry.wheel_radius_m)
+    held_s = ARC_HELD_FACTOR * ARC_MAX_LENGTHS * motion.arc_profile.length_m / turn_speed_mps
+    assert motion.arc_held_s == pytest.approx(held_s)
+    assert 0 < motion.stats.longest_arc_s < held_s / ARC_HELD_FACTOR
+
+    wedged = Layers(open_maze(3, 3))
+    wedged.motion.run(Straight(70, 600.0, end_m=CELL, into_turn=True), SmoothTurn(1))
+    while not isinstance(wedged.motion.current, SmoothTurn):
+        wedged.step()
+    turn, start = wedged.motion.current, wedged.mouse.t
+    readings = wedged.readings
+    for period in range(1, round((held_s + 0.1) / wedged.mouse.dt)):
+        t = start + period * wedged.mouse.dt  # nothing moves: the counts stand
+        wedged.readings = readings._replace(t_ms=round(t * 1000))
+        wedged.read()
+        wedged.motion.update(wedged.readings, wedged.mouse.dt)
+        assert wedged.motion.current is turn  # it never ends
+        assert turn.held(wedged.motion) == (wedged.odometry.t - turn.t0 > held_s)
+    assert turn.held(wedged.motion)
 
 
 @pytest.mark.parametrize("turn, expected_ahead", [(3, 0.010), (1, -0.010), (2, 0.0)])
