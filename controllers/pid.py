@@ -46,13 +46,19 @@ class PID:
         self.error = self.p = self.i = self.d = self.output = 0.0
         self._snapshot: PIDTerms | None = None
 
-    def update(self, setpoint: float, measurement: float, dt: float) -> float:
+    def update(self, setpoint: float, measurement: float, dt: float,
+               rate: float | None = None) -> float:
+        """The output for a new ``measurement``, ``dt`` seconds after the last; ``rate``,
+        the measurement's rate of change, when the caller knows it better than the
+        change since the last update tells (measurements of their own clocks)."""
         if dt <= 0:
             raise ValueError(f"dt must be positive, not {dt}")
         error = setpoint - measurement
         p = self.kp * error
         d = 0.0
-        if self._last_measurement is not None:
+        if rate is not None:
+            d = -self.kd * rate
+        elif self._last_measurement is not None:
             d = -self.kd * (measurement - self._last_measurement) / dt
         self._last_measurement = measurement
         candidate = self.integral + self.ki * error * dt

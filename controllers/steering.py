@@ -43,6 +43,7 @@ class Steering:
         self.max_steer_rad = math.radians(config.max_steer_deg)
         self.wall_heading = WallHeading(g.cell_m)
         self.side_ranging_s = g.side_ranging_s
+        self.side_rates = SideRates(g.side_ranging_s, sensing.side_centering_mm)
         self._last_each_side: dict[int, tuple[int, float] | None] = {LEFT: None, RIGHT: None}
         """Each side's last reading taken to the wall-heading fit, and when."""
         self._side_mode = NO_WALL
@@ -60,6 +61,16 @@ class Steering:
         self._wall_steer = 0.0
         self.wall_heading.restart()
         self._last_each_side = {LEFT: None, RIGHT: None}
+
+    def _offset_rate(self, mode: str) -> float:
+        """How fast (m/s) the offset the wall PID steers on moves, from each wall's own
+        rangings (0 while a wall it is ranged from has no rate yet)."""
+        left, right = self.side_rates.rate[LEFT], self.side_rates.rate[RIGHT]
+        if mode == BOTH:
+            return (right - left) / 2 if left is not None and right is not None else 0.0
+        if mode == LEFT_WALL:
+            return -left if left is not None else 0.0
+        return right if right is not None else 0.0
 
     def _heading_target(self, diff: float) -> float:
         """The encoder PID's count-difference target that faces the cardinal heading,
@@ -80,6 +91,8 @@ class Steering:
         would overcorrect, and oscillate, on a fast speedrun straight."""
         mode, offset_mm, sides = self.sensing.side_offset(readings)
         odo = self.odometry
+        for side, reading in zip((LEFT, RIGHT), sides):
+            self.side_rates.ranged(side, reading, odo.t)
         if fit_heading:
             self._watch_wall_heading(mode, sides, travelled, clear_of_posts)
         if mode != self._side_mode:
@@ -99,12 +112,8 @@ class Steering:
             since = odo.t - self._last_side_t if self._last_side is not None else dt
             self._last_side = sides
             self._last_side_t = odo.t
-            # each side's reading is its part's average over a ranging window, so the
-            # offset moves no faster than over one, even when the two sides' rangings
-            # end a period apart: a derivative over that period would kick the steering
-            # to its limit and hold it there until the next ranging
-            self._wall_steer = self.wall_pid.update(0.0, offset_mm / MM_PER_M,
-                                                    max(since, self.side_ranging_s))
+            self._wall_steer = self.wall_pid.update(0.0, offset_mm / MM_PER_M, max(since, dt),
+                                                    rate=self._offset_rate(mode))
             if clear_of_posts():
                 odo.lateral.range(offset_mm / MM_PER_M, mode == BOTH)
             if mode == BOTH and abs(offset_mm) < self.centred_mm:
@@ -139,3 +148,37 @@ class Steering:
             elif last is None or reading != last[0] or odo.t - last[1] >= self.side_ranging_s:
                 self._last_each_side[side] = (reading, odo.t)
                 self.wall_heading.ranged(side, reading, travelled, odo.heading_error())
+
+
+class SideRates:
+    """Each side wall's reading's rate of change (m/s), from that side's own last two
+    fresh rangings of a wall. The parts range on clocks of their own: when one ends
+    its ranging a control period after the other, the offset's change since the last
+    ranging of either is one side's change over a ranging window, not a rate over
+    that period (as a derivative over it, 12 times too large, it kicked the steering
+    to its limit and held it there until the next ranging)."""
+
+    def __init__(self, ranging_s: float, wall_mm: float):
+        self.ranging_s = ranging_s
+        self.wall_mm = wall_mm
+        """A reading below this is of a wall."""
+        self.rate: dict[int, float | None] = {LEFT: None, RIGHT: None}
+        """None until the side has ranged a wall twice in a row."""
+        self._last: dict[int, tuple[int, float] | None] = {LEFT: None, RIGHT: None}
+
+    def ranged(self, side: int, reading_mm: int, t: float) -> None:
+        """This period's reading of ``side`` at ``t`` seconds: a fresh ranging if it
+        changed or is a ranging old (one that read the same)."""
+        last = self._last[side]
+        if last is not None and reading_mm == last[0] and t - last[1] < self.ranging_s:
+            return
+        if reading_mm >= self.wall_mm:  # no wall: no rate until two rangings of one
+            self._last[side] = None
+            self.rate[side] = None
+            return
+        if last is not None and t - last[1] <= 2 * self.ranging_s:
+            # each reading is the part's average over its window: they are a window apart
+            self.rate[side] = (reading_mm - last[0]) / MM_PER_M / max(t - last[1], self.ranging_s)
+        else:
+            self.rate[side] = None
+        self._last[side] = (reading_mm, t)

@@ -30,6 +30,15 @@ def test_pid_setpoint_step_gives_no_derivative_kick():
     assert pid.d == 0.0
 
 
+def test_pid_derivative_from_a_rate_the_caller_knows():
+    """A measurement made of parts on clocks of their own: the caller's rate, not the
+    change since the last update, gives the derivative term."""
+    pid = PID(kp=0.0, kd=2.0)
+    pid.update(0.0, 0.0, dt=0.025)
+    assert pid.update(0.0, 0.001, dt=0.002, rate=0.04) == pytest.approx(-2.0 * 0.04)
+    assert pid.update(0.0, 0.002, dt=0.023) == pytest.approx(-2.0 * 0.001 / 0.023)
+
+
 def test_pid_output_limit_and_anti_windup():
     pid = PID(kp=1.0, ki=10.0, output_limit=1.0)
     for _ in range(100):

@@ -39,25 +39,34 @@ def test_the_wall_pids_output_shrinks_above_its_speed():
     assert at_twice == pytest.approx(at_search / 2)
 
 
-def test_two_sides_ranged_a_period_apart_give_the_derivative_over_a_ranging():
-    """Each side's reading is its part's average over a ranging window: when the right
-    ranging ends a period after the left, the offset's change between the two is
-    over a ranging window, not a control period (which made the derivative 12 times
-    too large, the steering saturated and held until the next ranging)."""
+@pytest.mark.parametrize("stagger_periods", [0, 1, 2, 12])
+def test_the_wall_pids_derivative_is_the_drift_whenever_each_side_ranges(stagger_periods):
+    """Drifting left at 40 mm/s between two walls, each side's part ranging every 25
+    ms, the right one ``stagger_periods`` milliseconds after the left: the wall
+    PID's derivative is kd times the drift at every ranging, whichever side ranged
+    last. (Over the time since either side ranged, a part's change over a window
+    counted over a period or two: up to 12 times too large, it steered at its limit.)"""
     s, odometry = steering()
     config = FirmwareConfig()
-    period_s = 0.002
-    first = Readings(t_ms=0, tof_mm={"left": 56, "right": 56}, encoders=(0, 0))
-    odometry.update(first)
-    s.update(first, period_s, 0, 0.4, lambda: True)
-    right_ranged = Readings(t_ms=2, tof_mm={"left": 56, "right": 58}, encoders=(0, 0))
-    odometry.update(right_ranged)
-    steer = s.update(right_ranged, period_s, 0, 0.4, lambda: True)
-    offset_m = (58 - 56) / 2 / 1000
-    ranging_s = config.geometry.side_ranging_s
-    expected = -config.wall_kp * offset_m - config.wall_kd * offset_m / ranging_s
-    assert steer == pytest.approx(expected)
-    assert abs(steer) < config.wall_limit_pwm / 2
+    drift_mps, ranging_ms = 0.04, 25
+    drift_per_ranging_mm = drift_mps * ranging_ms  # 1 mm
+    derivatives = []
+    left = right = 56
+    for t_ms in range(0, 400):  # 1 ms periods: the 25 ms rangings end on one
+        if t_ms % ranging_ms == 0:
+            left = 56 - round(t_ms / ranging_ms * drift_per_ranging_mm)
+        if (t_ms - stagger_periods) % ranging_ms == 0 and t_ms >= stagger_periods:
+            right = 56 + round((t_ms - stagger_periods) / ranging_ms * drift_per_ranging_mm)
+        r = Readings(t_ms=t_ms, tof_mm={"left": left, "right": right}, encoders=(0, 0))
+        odometry.update(r)
+        before = s.wall_pid.snapshot()
+        steer = s.update(r, 0.001, 0, 0.4, lambda: True)
+        if s.wall_pid.snapshot() is not before and t_ms > 100:  # updated, rates known
+            derivatives.append(s.wall_pid.d)
+            assert abs(steer) < config.wall_limit_pwm
+    assert len(derivatives) >= 10
+    # the offset, (right - left) / 2, grows at the drift: the PID's derivative opposes it
+    assert derivatives == pytest.approx([-config.wall_kd * drift_mps] * len(derivatives))
 
 
 @pytest.mark.parametrize("speed_mps, rangings", [(0.4, 40), (0.8, 20), (1.2, 14)])
