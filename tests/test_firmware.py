@@ -669,16 +669,22 @@ def test_two_front_rangings_that_place_the_wall_apart_are_not_a_wall_ahead():
 def test_side_crosstalk_in_an_opening_leaves_no_wall():
     """A tenth of the side rangings of an opening read one spurious short return: the
     ranging after it, of the opening again, takes its votes back (a wall believed on
-    them gives way to the pass), so the mission ends with the true map."""
+    them gives way to the pass), so the mission ends with the true map. Two spurious
+    returns in a row (one ranging of an opening in a hundred) are a wall to it still:
+    over twelve seeded streams at least ten missions end with the true map and a
+    shortest speedrun, and every one ends, reported."""
     maze = mazegen.generate(7, 6, 6)
-    firmware = firmware_for(maze)
-    mouse = SideCrosstalkMouse(maze, share=0.1)
-    _, _, cells = fly(maze, firmware, mouse=mouse)
-    t = firmware.telemetry()
-    assert mouse.spikes >= 50 and firmware.sensing.spikes_retracted >= 5  # (most: no votes)
-    assert t.phase == DONE, t.message
-    assert believed_walls_are_true(t, maze)
-    assert len(cells) - 1 == maze.shortest_path_length()
+    true_maps = 0
+    for seed in range(12):
+        firmware = firmware_for(maze)
+        mouse = SideCrosstalkMouse(maze, share=0.1, seed=seed)
+        _, _, cells = fly(maze, firmware, mouse=mouse)
+        t = firmware.telemetry()
+        assert mouse.spikes >= 50 and firmware.sensing.spikes_retracted >= 5  # (most: no votes)
+        assert t.phase in (DONE, FAILED) and t.message
+        true_maps += (t.phase == DONE and believed_walls_are_true(t, maze)
+                      and len(cells) - 1 == maze.shortest_path_length())
+    assert true_maps >= 10
 
 
 class BlindAheadMouse(KinematicMouse):
