@@ -73,6 +73,10 @@ TOF_HOLD_MARGIN_S = 0.002
 has lasted that and this much more (a control period, in which the ranging shows): an
 out-of-range reading is then an opening, not one lost ranging, and a side reading
 counts for a cell once that long after the sensor entered it."""
+LOST_RANGING_AGREE_MM = 10
+"""Two side rangings of a wall this close, with one out-of-range ranging between them,
+are of one wall: the ranging between was lost (a grazing beam loses every other one),
+not of an opening."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
 WEAK_WALL_CHECK_PERIODS = 5

@@ -42,6 +42,7 @@ from .config import (
     FRONT_WINDOW_CELLS,
     FRONT_WINDOW_MARGIN_MM,
     LATERAL_LIMIT_CELLS,
+    LOST_RANGING_AGREE_MM,
     MM_PER_M,
     NO_READING_MM,
     POST_CLEARANCE_CELLS,
@@ -181,6 +182,16 @@ class WallSensing:
         self.spikes_retracted = 0
         """Side rangings of a wall between two of an opening, whose votes were taken
         back."""
+        self._suspect_agrees: dict[int, bool] = {LEFT: False, RIGHT: False}
+        """Whether the suspect ranging agrees with the wall before a lost ranging."""
+        self._pending_votes: dict[int, tuple[list[Votes], float] | None] = {
+            LEFT: None, RIGHT: None}
+        """A suspect that agreed, an opening after it: its votes and when the opening
+        began, taken back if the opening lasts."""
+        self._before_open: dict[int, int | None] = {LEFT: None, RIGHT: None}
+        self._open_t: dict[int, float] = {LEFT: 0.0, RIGHT: 0.0}
+        """Of each side sensor, the wall reading before its present opening (None: it
+        was none, or itself suspect) and when that opening began."""
 
     def square(self, readings: Readings) -> Readings:
         """The readings with each side ranging of a beam that looks ahead as the
@@ -204,7 +215,7 @@ class WallSensing:
         self._last_front = front
         t = readings.t_ms / MS_PER_S
         for side, name in ((LEFT, "left"), (RIGHT, "right")):
-            self._watch_for_spike(side, tof.get(name))
+            self._watch_for_spike(side, tof.get(name), t)
         for sensor, name, limit in ((FRONT, "front", self.front_centre_wall_mm),
                                     (LEFT, "left", self.side_wall_mm),
                                     (RIGHT, "right", self.side_wall_mm)):
@@ -230,24 +241,52 @@ class WallSensing:
             else:
                 self._seen_now[sensor] = None
 
-    def _watch_for_spike(self, side: int, reading: int | None) -> None:
+    def _watch_for_spike(self, side: int, reading: int | None, t: float) -> None:
         """A new side ranging (a changed reading): a wall right after an opening is
         suspect until the next one; an opening after a suspect wall takes its votes
         back. Out of range counts as an opening here (a classic maze's is out of the
-        VL6180X's range): a wall's lost ranging next to a one-ranging wall is rarer
-        than crosstalk, and costs only that ranging's votes."""
+        VL6180X's range), but a wall ranging that agrees (within
+        LOST_RANGING_AGREE_MM) with the one before a single out-of-range ranging may be
+        of a wall that loses every other ranging (a beam at a grazing angle): its
+        votes are taken back only once the opening after it has lasted longer than a
+        lost ranging would, not when a lost ranging follows it."""
+        pending = self._pending_votes[side]
+        if pending is not None and t - pending[1] > self.side_hold_s:
+            self._retract(pending[0])  # the opening went on: it was crosstalk
+            self._pending_votes[side] = None
         if reading is None or reading == self._last_side[side]:
             return
+        last = self._last_side[side]
         self._last_side[side] = reading
         is_open = reading >= self.side_wall_mm
-        suspect = self._suspect_votes[side]
-        if is_open and suspect:
-            for votes in suspect:
-                votes.retract_wall()
-            self.spikes_retracted += 1
         wall = reading <= self.side_plausible_mm
+        if wall:
+            self._pending_votes[side] = None  # the wall goes on: its ranging was lost
+        suspect = self._suspect_votes[side]
+        # the last ranging, a wall only as far as it was one of an established wall
+        last_doubtful = suspect is not None and not self._suspect_agrees[side]
+        if is_open and suspect:
+            if self._suspect_agrees[side]:
+                self._pending_votes[side] = (suspect, t)
+            else:
+                self._retract(suspect)
+        agrees = False
+        if wall and self._side_was_open[side] and last in NO_RANGING_MM:
+            before = self._before_open[side]
+            agrees = (before is not None and abs(reading - before) <= LOST_RANGING_AGREE_MM
+                      and t - self._open_t[side] <= 2 * self.side_hold_s)
         self._suspect_votes[side] = [] if wall and self._side_was_open[side] else None
+        self._suspect_agrees[side] = agrees
+        if is_open and not self._side_was_open[side]:
+            self._before_open[side] = (last if last is not None and last <= self.side_plausible_mm
+                                       and not last_doubtful else None)
+            self._open_t[side] = t
         self._side_was_open[side] = is_open
+
+    def _retract(self, suspect: list[Votes]) -> None:
+        for votes in suspect:
+            votes.retract_wall()
+        self.spikes_retracted += 1
 
     def sample(self, readings: Readings, travelled: float, next_sense_m: float,
                t: float, heading_error: float = 0.0, lateral_m: float | None = None) -> None:

@@ -106,6 +106,25 @@ def test_a_side_wall_ranged_once_between_two_openings_is_taken_back():
     assert walls(s, reading(front=1000, left=30, right=30), False, SENSE_M)[LEFT] is True
 
 
+def test_a_wall_that_loses_every_other_ranging_is_a_wall():
+    """A beam at a grazing angle loses every other ranging of a wall (out of range, as
+    an opening reads). Each wall ranging after a lost one agrees with the wall's
+    before it: they are the wall's, kept (taken back as crosstalk, they left the cell
+    no votes, and the sense point an opening)."""
+    def half_lost(t):
+        index = int(t / 0.025)
+        if index < 2 or index % 2:  # ranged twice, then every other one
+            return 56 + index % 3  # 56 to 58 mm: one wall
+        return 255
+
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, half_lost, lambda t, x: 1000, until_m=SENSE_M + 0.06)
+    votes = s.side_votes[LEFT]
+    assert s.spikes_retracted == 0 and votes.retracted == 0
+    assert votes.periods >= 20 and votes.seen == votes.periods  # the lost ones do not vote
+    assert walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)[LEFT] is True
+
+
 def test_an_opening_is_open_though_the_wall_before_it_is_still_held():
     s = WallSensing(FirmwareConfig())
     # a wall beside the cell behind, none beside the cell ahead: the part holds its last
