@@ -246,10 +246,11 @@ class WallSensing:
         suspect until the next one; an opening after a suspect wall takes its votes
         back. Out of range counts as an opening here (a classic maze's is out of the
         VL6180X's range), but a wall ranging that agrees (within
-        LOST_RANGING_AGREE_MM) with the one before a single out-of-range ranging may be
-        of a wall that loses every other ranging (a beam at a grazing angle): its
-        votes are taken back only once the opening after it has lasted longer than a
-        lost ranging would, not when a lost ranging follows it."""
+        LOST_RANGING_AGREE_MM) with an established wall's (not itself suspect) before a
+        single out-of-range ranging may be of a wall that loses every other ranging
+        (a beam at a grazing angle): its votes are taken back only once the opening
+        after it has lasted longer than a lost ranging would, not when a lost ranging
+        follows it."""
         pending = self._pending_votes[side]
         if pending is not None and t - pending[1] > self.side_hold_s:
             self._retract(pending[0])  # the opening went on: it was crosstalk
