@@ -6,7 +6,8 @@
   and optimistic back, so that the way home explores a different direction.
 - ``proven``: optimistic to the goal, then keep exploring until the shortest
   path is proven (optimistic and pessimistic costs equal: no unexplored cell
-  could make it shorter), then pessimistic back. The firmware cuts the proof
+  could make it shorter), looking along the route nearest to being seen whole,
+  then pessimistic back. The firmware cuts the proof
   short when the way home and a speedrun would no longer fit the contest's time.
 """
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from .wallmap import UNREACHABLE, Cell, WallMap
+from .wallmap import UNREACHABLE, Cell, WallMap, step
 
 
 @dataclass(frozen=True)
@@ -47,20 +48,55 @@ def legs(name: str) -> tuple[Leg, ...]:
 
 
 def unproven_cells(walls: WallMap, start: Cell, goals: Iterable[Cell]) -> set[Cell]:
-    """Cells with an unknown wall on some optimistic shortest start-goal route.
+    """The cells to explore next for the proof: on either side of each unknown wall
+    that the candidate route crosses, the optimistic shortest start-goal route that
+    crosses the fewest unknown walls (the one nearest to being seen whole).
 
-    Empty when the shortest path is proven: then the optimistic cost equals the
-    pessimistic one, and no unknown wall could make the path shorter.
+    Empty when the shortest path is proven: the pessimistic cost (only walls seen
+    open) equals the optimistic one (unknown walls open), so no unknown wall could
+    make a route shorter than one seen open all the way. Routes as short as the
+    proven one but not seen whole need no looking at.
     """
     goals = list(goals)
-    from_start = walls.flood([start], True)
     from_goal = walls.flood(goals, True)
     best = from_goal[start[0]][start[1]]
-    if best >= UNREACHABLE:
+    if best >= UNREACHABLE or walls.flood(goals, False)[start[0]][start[1]] == best:
         return set()
-    return {
-        (x, y)
-        for x in range(walls.width)
-        for y in range(walls.height)
-        if from_start[x][y] + from_goal[x][y] == best and not walls.known((x, y))
-    }
+    cells: set[Cell] = set()
+    for cell, d in candidate_route(walls, start, from_goal):
+        if walls.wall(cell, d) is None:
+            cells |= {cell, step(cell, d)}
+    return cells
+
+
+def candidate_route(walls: WallMap, start: Cell,
+                    from_goal: list[list[int]]) -> list[tuple[Cell, int]]:
+    """The moves (cell, direction) of the optimistic shortest route from ``start``
+    down ``from_goal`` (an optimistic flood) that crosses the fewest unknown walls;
+    ties go to the first direction in N, E, S, W order."""
+    best = from_goal[start[0]][start[1]]
+    layers: list[list[Cell]] = [[] for _ in range(best + 1)]
+    for x in range(walls.width):
+        for y in range(walls.height):
+            if from_goal[x][y] <= best:
+                layers[from_goal[x][y]].append((x, y))
+
+    def downhill(cell: Cell):
+        value = from_goal[cell[0]][cell[1]]
+        for d in range(4):
+            n = step(cell, d)
+            if (walls.contains(n) and from_goal[n[0]][n[1]] == value - 1
+                    and walls.is_open(cell, d, True)):
+                yield d, n, walls.wall(cell, d) is None
+
+    # unknown walls still to cross from each cell to a goal, nearest the goal first
+    to_cross = {cell: 0 for cell in layers[0]}
+    for layer in layers[1:]:
+        for cell in layer:
+            to_cross[cell] = min(to_cross[n] + unknown for _, n, unknown in downhill(cell))
+    route, cell = [], start
+    while from_goal[cell[0]][cell[1]] > 0:
+        d, n, _ = min(downhill(cell), key=lambda move: to_cross[move[1]] + move[2])
+        route.append((cell, d))
+        cell = n
+    return route

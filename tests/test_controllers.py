@@ -4,7 +4,7 @@ import pytest
 
 from controllers.pid import PID
 from controllers.strategies import unproven_cells
-from controllers.wallmap import EAST, NORTH, SOUTH, UNREACHABLE, WEST, WallMap
+from controllers.wallmap import EAST, NORTH, SOUTH, UNREACHABLE, WEST, WallMap, direction
 from mousesim import mazegen
 from mousesim.maze import Maze
 
@@ -182,14 +182,35 @@ def test_proof_is_done_when_costs_agree():
     assert unproven_cells(walls, maze.start, maze.goals) == set()
 
 
-def test_unproven_cells_lie_on_optimistic_shortest_routes():
+def test_unproven_cells_are_the_candidate_routes_unknown_walls():
     walls = WallMap(5, 5)
     cells = unproven_cells(walls, (0, 0), [(4, 4)])
-    # in an unknown open grid every cell of the 5x5 lies on some shortest route
-    assert cells == {(x, y) for x in range(5) for y in range(5)}
+    # nothing known: every shortest route crosses 8 unknown walls; the first in N, E, S,
+    # W order goes north up the west column, then east along the top row
+    assert cells == {(0, y) for y in range(5)} | {(x, 4) for x in range(5)}
     walls2 = WallMap(5, 1)
     cells = unproven_cells(walls2, (0, 0), [(4, 0)])
     assert cells == {(x, 0) for x in range(5)}
     # an unknown 5x1 corridor: four moves optimistic, no route pessimistic
     assert walls2.flood([(4, 0)], True)[0][0] == 4
     assert walls2.flood([(4, 0)], False)[0][0] == UNREACHABLE
+
+
+def _seen_open(walls: WallMap, route: list[tuple[int, int]]) -> None:
+    for a, b in zip(route, route[1:]):
+        walls.set_wall(a, direction(a, b), False)
+
+
+def test_the_proof_looks_at_the_route_nearest_to_seen_whole():
+    walls = WallMap(3, 3)
+    _seen_open(walls, [(0, 0), (1, 0), (2, 0), (2, 1)])
+    # east then north crosses one unknown wall, (2, 1) to (2, 2); any other route more
+    assert unproven_cells(walls, (0, 0), [(2, 2)]) == {(2, 1), (2, 2)}
+
+
+def test_a_route_seen_open_as_short_as_any_is_proven():
+    walls = WallMap(3, 3)
+    _seen_open(walls, [(0, 0), (1, 0), (2, 0), (2, 1), (2, 2)])
+    # the other shortest routes are unknown, and none of them can be shorter
+    assert walls.flood([(2, 2)], False)[0][0] == walls.flood([(2, 2)], True)[0][0] == 4
+    assert unproven_cells(walls, (0, 0), [(2, 2)]) == set()

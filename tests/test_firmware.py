@@ -278,7 +278,7 @@ def test_counts_through_the_outer_wall_mean_lost_not_a_crash():
 
 
 def test_proof_gives_way_when_the_contest_time_runs_short():
-    maze = mazegen.generate(10, 10, 10, mazegen.GeneratorConfig(loops=0.3))
+    maze = mazegen.generate(20, 10, 10, mazegen.GeneratorConfig(loops=0.3))
 
     def mission(contest_time_s):
         geo = dataclasses.replace(geometry(maze), contest_time_s=contest_time_s)
@@ -291,8 +291,8 @@ def test_proof_gives_way_when_the_contest_time_runs_short():
     t, full_time, cells = mission(600.0)
     assert not t.proof_given_up and len(cells) - 1 == maze.shortest_path_length()
     assert full_time > 30  # the proof takes long enough to be worth cutting short
-    t, took, _ = mission(27.0)
-    assert t.proof_given_up and took <= 27.0
+    t, took, _ = mission(35.0)
+    assert t.proof_given_up and took <= 35.0
 
 
 def _corner_maze():
@@ -671,11 +671,11 @@ def test_side_crosstalk_in_an_opening_leaves_no_wall():
     ranging after it, of the opening again, takes its votes back (a wall believed on
     them gives way to the pass), so the mission ends with the true map. Two spurious
     returns in a row (one ranging of an opening in a hundred) are a wall to it still:
-    over twelve seeded streams at least ten missions end with the true map and a
-    shortest speedrun, and every one ends, reported."""
+    over twenty-four seeded streams at least twenty missions end with the true map and
+    a shortest speedrun, and every one ends, reported."""
     maze = mazegen.generate(7, 6, 6)
     true_maps = 0
-    for seed in range(12):
+    for seed in range(24):
         firmware = firmware_for(maze)
         mouse = SideCrosstalkMouse(maze, share=0.1, seed=seed)
         _, _, cells = fly(maze, firmware, mouse=mouse)
@@ -684,7 +684,7 @@ def test_side_crosstalk_in_an_opening_leaves_no_wall():
         assert t.phase in (DONE, FAILED) and t.message
         true_maps += (t.phase == DONE and believed_walls_are_true(t, maze)
                       and len(cells) - 1 == maze.shortest_path_length())
-    assert true_maps >= 10
+    assert true_maps >= 20
 
 
 class BlindAheadMouse(KinematicMouse):
