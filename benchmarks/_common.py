@@ -45,11 +45,15 @@ def code_fingerprint() -> str:
     return digest.hexdigest()
 
 
+STORE_SUFFIX = ".runs.jsonl"
+
+
 class MissionStore:
     """Mission reports kept as they finish, one JSON line each, so that a benchmark
     stopped part way (interrupted, killed, out of time) goes on where it stopped. A
     kept report is used again only for a maze file of the same content, run with the
-    same ``setting`` (the config and seed, as text) on the same code."""
+    same ``setting`` (the config and seed, as text) on the same code; it is found in
+    any store of OUT, whichever benchmark ran it (the same mission is the same run)."""
 
     def __init__(self, path: Path, setting: str):
         self.path = path
@@ -65,15 +69,14 @@ class MissionStore:
         """The kept reports of ``files``, by file. A line cut short by a kill is skipped."""
         wanted = {self.key(f): f for f in files}
         found: dict[Path, dict] = {}
-        if not self.path.exists():
-            return found
-        for line in self.path.read_text().splitlines():
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if entry.get("key") in wanted:
-                found[wanted[entry["key"]]] = entry["report"]
+        for store in sorted(self.path.parent.glob("*" + STORE_SUFFIX)):
+            for line in store.read_text().splitlines():
+                try:
+                    entry = json.loads(line)
+                except json.JSONDecodeError:
+                    continue
+                if entry.get("key") in wanted:
+                    found[wanted[entry["key"]]] = entry["report"]
         return found
 
     def add(self, maze_file: Path, report: dict) -> None:
@@ -82,6 +85,37 @@ class MissionStore:
             out.write(json.dumps({"key": self.key(maze_file), "report": report}) + "\n")
             out.flush()
             os.fsync(out.fileno())
+
+
+def run_kept(files: list[Path], config, seed: int, jobs: int, store_name: str, label: str,
+             strategy: str | None = None, fresh: bool = False) -> list[dict]:
+    """The reports of ``files`` run under ``config`` and ``seed`` (and ``strategy``), in
+    order: each kept in OUT/``store_name``.runs.jsonl as it finishes, and those kept
+    from before (by any benchmark, on the same code) not run again unless ``fresh``.
+    Progress on stderr, under ``label``."""
+    import sys
+
+    from mousesim import batch
+
+    if strategy is not None:  # in the config, so that the setting names it
+        config = config.with_firmware(strategy=strategy)
+    store = MissionStore(OUT / f"{store_name}{STORE_SUFFIX}", f"{config!r} seed={seed}")
+    kept = {} if fresh else store.kept(files)
+    todo = [f for f in files if f not in kept]
+    by_name = {str(f): f for f in todo}
+    done = [len(kept)]
+
+    def progress(report):
+        store.add(by_name[report["file"]], report)
+        done[0] += 1
+        print(f"\r{label}: {done[0]}/{len(files)}", end="", file=sys.stderr)
+
+    if kept:
+        print(f"{label}: {len(kept)} of {len(files)} missions kept from before", file=sys.stderr)
+    new = iter(batch.run_batch(todo, config, seed=seed, jobs=jobs, progress=progress))
+    reports = [kept[f] if f in kept else next(new) for f in files]
+    print(file=sys.stderr)
+    return reports
 
 
 def write_section(name: str, body: str) -> None:

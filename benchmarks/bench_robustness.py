@@ -36,9 +36,9 @@ from _common import (  # noqa: E402
     BENCHMARKS,
     OUT,
     SHARED,
-    MissionStore,
     generated,
     machine,
+    run_kept,
     solvable,
     write_atomic,
     write_section,
@@ -181,24 +181,8 @@ def run_setting(name: str, changes: dict, seed: int, files: list[Path], jobs: in
     """One setting's missions (those kept from an earlier, stopped run of the same code
     skipped unless ``fresh``), their reports in out/, and its table row."""
     slug = name.split(" (")[0].replace(" ", "-").replace("/", "")
-    config = config_for(changes)
-    store = MissionStore(OUT / f"robustness-{slug}.runs.jsonl", f"{config!r} seed={seed}")
-    kept = {} if fresh else store.kept(files)
-    todo = [f for f in files if f not in kept]
-    done = [len(kept)]
-
-    by_name = {str(f): f for f in todo}
-
-    def progress(report):
-        store.add(by_name[report["file"]], report)
-        done[0] += 1
-        print(f"\r{name}: {done[0]}/{len(files)}", end="", file=sys.stderr)
-
-    if kept:
-        print(f"{name}: {len(kept)} of {len(files)} missions kept from before", file=sys.stderr)
-    new = iter(batch.run_batch(todo, config, seed=seed, jobs=jobs, progress=progress))
-    reports = [kept[f] if f in kept else next(new) for f in files]
-    print(file=sys.stderr)
+    reports = run_kept(files, config_for(changes), seed, jobs, f"robustness-{slug}", name,
+                       fresh=fresh)
     write_atomic(OUT / f"robustness-{slug}.json", json.dumps(reports, indent=1))
     s = batch.summary(reports)
     minutes = sum(r.get("wall_time_s") or 0 for r in reports) / jobs / 60

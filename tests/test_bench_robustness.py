@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import _common  # noqa: E402
 import bench_robustness  # noqa: E402
 from bench_robustness import CONTEST_PARTS, SETTINGS, config_for  # noqa: E402
 
@@ -56,6 +57,7 @@ def test_a_stopped_run_goes_on_with_the_missions_it_had_not_finished(tmp_path, m
         files.append(tmp_path / f"m{seed}.txt")
         mazes.save(mazegen.generate(seed, 3, 5), files[-1])
     monkeypatch.setattr(bench_robustness, "OUT", tmp_path)
+    monkeypatch.setattr(_common, "OUT", tmp_path)
     ran: list[list] = []
     real_run_batch = batch.run_batch
 
@@ -80,3 +82,8 @@ def test_a_stopped_run_goes_on_with_the_missions_it_had_not_finished(tmp_path, m
     assert ran[-1] == files
     bench_robustness.run_setting("defaults", {}, 0, files, jobs=1, fresh=True)
     assert ran[-1] == files
+    # another benchmark's same missions (bench_strategies.py's, say) are found kept
+    runs = len(ran)
+    again = _common.run_kept(files, config_for({}), 0, 1, "another", "another benchmark")
+    assert not any(ran[runs:])  # nothing run again
+    assert [_untimed(r) for r in again] == [_untimed(r) for r in first_reports]
