@@ -48,9 +48,9 @@ def legs(name: str) -> tuple[Leg, ...]:
 
 
 def unproven_cells(walls: WallMap, start: Cell, goals: Iterable[Cell]) -> set[Cell]:
-    """The cells to explore next for the proof: on either side of each unknown wall
-    that the candidate route crosses, the optimistic shortest start-goal route that
-    crosses the fewest unknown walls (the one nearest to being seen whole).
+    """The cells to explore next for the proof: both sides of each unknown wall on the
+    candidate route (:func:`candidate_route`: of the optimistic shortest start-goal
+    routes, the one that crosses the fewest unknown walls, nearest to being seen whole).
 
     Empty when the shortest path is proven: the pessimistic cost (only walls seen
     open) equals the optimistic one (unknown walls open), so no unknown wall could

@@ -11,7 +11,7 @@ is right.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from controllers.config import FirmwareConfig, Geometry
 from controllers.motion import MotionStats
@@ -49,10 +49,9 @@ class CellSearch:
 
 def search(maze: Maze, strategy: str = "proven") -> CellSearch:
     """The firmware's planner's search of ``maze`` with ``strategy``, cell by cell."""
-    goals = tuple(maze.goals) or Geometry().goals
     geometry = Geometry(maze_width=maze.width, maze_height=maze.height,
-                        start=tuple(maze.start), goals=goals)
-    config = replace(FirmwareConfig(), geometry=geometry, strategy=strategy)
+                        start=tuple(maze.start), goals=maze.goals)
+    config = FirmwareConfig(geometry=geometry, strategy=strategy)
     walls = WallMap(maze.width, maze.height)
     position = _Position(tuple(maze.start), geometry.start_heading)
     planner = Planner(config, walls, position, MotionStats(), 0.0)
