@@ -198,6 +198,23 @@ GYRO_PRIOR_SAMPLES = 250
 LATERAL_LIMIT_CELLS = 0.2
 """No real lateral offset is larger than this (in cells): a ranging beyond it is of a
 post or an opening. A single-wall ranging is trusted within half of it."""
+POST_FIX_RANGINGS = 2
+"""Fresh side rangings of one post needed before it bounds the lateral offset, the
+bound taken from the second closest: one short reading in an open stretch may be a
+crosstalk return."""
+POST_FIX_SPAN_CELLS = 0.35
+"""The longest stretch (in cells) a lone post is seen over, from an open reading to the
+next: its 12 mm, the cone's spread at the post and a ranging window's travel. Longer is
+a wall."""
+POST_FIX_MARGIN_CELLS = 0.015
+"""A post's bound is loosened by this (in cells, 2.7 mm classic): twice the side part's
+noise at a post's range."""
+LINE_LOOKAHEAD_CELLS = 1.0
+"""Without side walls the mouse heads back to the corridor's centre line, the lateral
+offset taken out over this far (in cells) ahead."""
+LINE_MAX_DEG = 4.0
+"""The steepest angle (degrees) it heads back to the line at: a lateral estimate off by
+its limit does not swing it into a post."""
 LATERAL_DEAD_RECKON_CELLS = 2.0
 """How far (in cells) the lateral offset is dead-reckoned without a ranging: a degree
 of heading error is 3 mm per cell, so beyond two cells it is worth less than none."""

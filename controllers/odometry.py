@@ -221,6 +221,19 @@ class LateralEstimate:
             return
         self._unranged_m = 0.0
 
+    def bound(self, low_m: float | None, high_m: float | None) -> None:
+        """A ranging that bounds the offset: at least ``low_m``, at most ``high_m`` (None:
+        no bound that way). A known offset outside is moved to the bound; an unknown
+        one is set there only if the bound puts the line itself out (it says which way
+        the mouse is off, and at least how far)."""
+        low = -math.inf if low_m is None else low_m
+        high = math.inf if high_m is None else high_m
+        offset = 0.0 if self.offset_m is None else self.offset_m
+        if low <= offset <= high or max(abs(low_m or 0.0), abs(high_m or 0.0)) > self.limit_m:
+            return
+        self.offset_m = min(high, max(low, offset))
+        self._unranged_m = 0.0
+
     def dead_reckon(self, travelled: float) -> None:
         """Driven on to ``travelled`` metres along the straight."""
         moved, self._travelled = travelled - self._travelled, travelled

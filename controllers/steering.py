@@ -5,15 +5,28 @@ Between side walls the wall-centering PID steers on the offset from the
 corridor's centre line, updated at each fresh side ranging (the ToF parts
 update slowly); each ranging also corrects the odometry (the lateral offset, and
 the heading while centred between two walls). Without side walls the encoder
-PID holds the count difference that faces the cardinal heading. The output is
-a PWM difference: positive turns left (anticlockwise).
+PID holds the count difference that faces the cardinal heading, turned back
+towards the centre line by the lateral offset while it is known: dead-reckoned
+from the last walls, or placed by the lone posts the side sensors pass
+(:class:`PostFixes`). The output is a PWM difference: positive turns left
+(anticlockwise).
 """
 
 from __future__ import annotations
 
 import math
 
-from .config import CENTRED_CELLS, CLASSIC_CELL_M, MM_PER_M, FirmwareConfig
+from .config import (
+    CENTRED_CELLS,
+    CLASSIC_CELL_M,
+    LINE_LOOKAHEAD_CELLS,
+    LINE_MAX_DEG,
+    MM_PER_M,
+    POST_FIX_MARGIN_CELLS,
+    POST_FIX_RANGINGS,
+    POST_FIX_SPAN_CELLS,
+    FirmwareConfig,
+)
 from .hal import Readings
 from .heading import WallHeading
 from .odometry import Odometry
@@ -44,6 +57,9 @@ class Steering:
         self.wall_heading = WallHeading(g.cell_m)
         self.side_ranging_s = g.side_ranging_s
         self.side_rates = SideRates(g.side_ranging_s, sensing.side_centering_mm)
+        self.posts = PostFixes(sensing, g.cell_m, g.side_ranging_s)
+        self.line_lookahead_m = LINE_LOOKAHEAD_CELLS * g.cell_m
+        self.line_max_rad = math.radians(LINE_MAX_DEG)
         self._last_each_side: dict[int, tuple[int, float] | None] = {LEFT: None, RIGHT: None}
         """Each side's last reading taken to the wall-heading fit, and when."""
         self._side_mode = NO_WALL
@@ -60,6 +76,7 @@ class Steering:
         self._side_mode = NO_WALL
         self._wall_steer = 0.0
         self.wall_heading.restart()
+        self.posts.restart()
         self._last_each_side = {LEFT: None, RIGHT: None}
 
     def _offset_rate(self, mode: str) -> float:
@@ -71,6 +88,17 @@ class Steering:
         if mode == LEFT_WALL:
             return -left if left is not None else 0.0
         return right if right is not None else 0.0
+
+    def _back_to_line(self) -> float:
+        """The count difference, on top of the cardinal heading's, that heads the mouse
+        back to the centre line (nothing while the offset is not known)."""
+        odo = self.odometry
+        offset = odo.lateral.offset_m
+        if offset is None:
+            return 0.0
+        limit = self.line_max_rad
+        angle = max(-limit, min(limit, -math.atan2(offset, self.line_lookahead_m)))
+        return angle * 2 * odo.counts_per_rad
 
     def _heading_target(self, diff: float) -> float:
         """The encoder PID's count-difference target that faces the cardinal heading,
@@ -93,6 +121,9 @@ class Steering:
         odo = self.odometry
         for side, reading in zip((LEFT, RIGHT), sides):
             self.side_rates.ranged(side, reading, odo.t)
+            bound = self.posts.ranged(side, reading, odo.t, travelled, clear_of_posts)
+            if bound is not None:
+                odo.lateral.bound(*bound)
         if fit_heading:
             self._watch_wall_heading(mode, sides, travelled, clear_of_posts)
         if mode != self._side_mode:
@@ -107,7 +138,7 @@ class Steering:
                 self._enc_target = self._heading_target(diff)
                 self.enc_pid.reset()
         if not mode:
-            return self.enc_pid.update(self._enc_target, diff, dt)
+            return self.enc_pid.update(self._enc_target + self._back_to_line(), diff, dt)
         if sides != self._last_side:  # a fresh ranging: the ToF updates slowly
             since = odo.t - self._last_side_t if self._last_side is not None else dt
             self._last_side = sides
@@ -182,3 +213,66 @@ class SideRates:
         else:
             self.rate[side] = None
         self._last[side] = (reading_mm, t)
+
+
+class PostFixes:
+    """Bounds on the lateral offset from the lone posts a side sensor passes where its
+    side has no walls: a short dip of the side's readings between two open ones.
+
+    A post is narrower than the beam's spread and a ranging's travel: the part reports
+    the light-weighted mean of the post and of what lies beyond it, and the mean of
+    its window's two ends, so a post reads long, never short, but for the part's
+    noise. A post's ranging therefore says how near the post is at most: a left post
+    read at L puts the mouse no further right of the line than ``L - nominal``, a right
+    one at R no further left than ``R - nominal``. The bound is the dip's second
+    closest ranging's (a crosstalk return is short), loosened by the noise; the dip
+    must be no longer than a post is seen over, its rangings near a cell boundary."""
+
+    def __init__(self, sensing: WallSensing, cell_m: float, ranging_s: float):
+        self.nominal_mm = sensing.side_nominal_mm
+        self.open_mm = sensing.side_wall_mm
+        self.plausible_mm = sensing.side_plausible_mm
+        self.span_m = POST_FIX_SPAN_CELLS * cell_m
+        self.margin_mm = POST_FIX_MARGIN_CELLS * cell_m * MM_PER_M
+        self.ranging_s = ranging_s
+        self.restart()
+
+    def restart(self) -> None:
+        """A new straight: nothing seen open yet, no dip."""
+        self._last: dict[int, tuple[int, float] | None] = {LEFT: None, RIGHT: None}
+        """Each side's last fresh ranging and when."""
+        self._open = {LEFT: False, RIGHT: False}
+        """Whether each side's last fresh ranging saw no wall."""
+        self._dip: dict[int, tuple[float, list[int]] | None] = {LEFT: None, RIGHT: None}
+        """Each side's dip under way: where it began (m along) and its post rangings."""
+
+    def ranged(self, side: int, reading_mm: int, t: float, travelled: float,
+               clear_of_posts) -> tuple[float | None, float | None] | None:
+        """This period's reading of ``side``: once a dip ends in a post, the lowest and
+        highest lateral offsets (m, + left of the line) it allows, one of them None;
+        else None."""
+        last = self._last[side]
+        if last is not None and reading_mm == last[0] and t - last[1] < self.ranging_s:
+            return None  # the same ranging, held
+        self._last[side] = (reading_mm, t)
+        if reading_mm >= self.open_mm:
+            dip, self._dip[side], self._open[side] = self._dip[side], None, True
+            return None if dip is None else self._post(side, dip, travelled)
+        if self._dip[side] is None:
+            if not self._open[side]:
+                return None  # a wall going on, or one seen since the straight began
+            self._dip[side] = (travelled, [])
+            self._open[side] = False
+        if reading_mm <= self.plausible_mm and not clear_of_posts():
+            self._dip[side][1].append(reading_mm)
+        return None
+
+    def _post(self, side: int, dip: tuple[float, list[int]],
+              travelled: float) -> tuple[float | None, float | None] | None:
+        start, readings = dip
+        if travelled - start > self.span_m or len(readings) < POST_FIX_RANGINGS:
+            return None
+        at_most_mm = sorted(readings)[POST_FIX_RANGINGS - 1] + self.margin_mm
+        if side == LEFT:
+            return (self.nominal_mm - at_most_mm) / MM_PER_M, None
+        return None, (at_most_mm - self.nominal_mm) / MM_PER_M

@@ -79,6 +79,20 @@ def test_the_lateral_offset_is_dead_reckoned_and_a_ranging_past_a_post_is_ignore
     assert lateral.offset_m is None
 
 
+def test_a_bound_moves_the_offset_only_where_it_rules_the_offset_out():
+    lateral = Odometry(GEO).lateral
+    lateral.bound(None, 0.003)  # at most 3 mm left: the line itself allowed
+    assert lateral.offset_m is None
+    lateral.bound(None, -0.004)  # at least 4 mm right: which way, and how far at least
+    assert lateral.offset_m == pytest.approx(-0.004)
+    lateral.bound(-0.010, None)  # allowed: unchanged
+    assert lateral.offset_m == pytest.approx(-0.004)
+    lateral.bound(-0.001, None)  # at least 1 mm right: moved up to it
+    assert lateral.offset_m == pytest.approx(-0.001)
+    lateral.bound(None, -0.2 * GEO.cell_m - 0.001)  # beyond any real offset: ignored
+    assert lateral.offset_m == pytest.approx(-0.001)
+
+
 @pytest.mark.parametrize("turn, ahead", [(3, 0.010), (1, -0.010), (2, 0.0)])
 def test_a_turn_turns_the_offset_into_distance_along_the_new_corridor(turn, ahead):
     odo = Odometry(GEO)

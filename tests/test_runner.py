@@ -1,5 +1,6 @@
 """End-to-end missions in the physics, small enough for CI, and the run command."""
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -227,3 +228,43 @@ def test_the_report_gives_the_motors_and_the_gains_the_firmware_measured(tmp_pat
     off = tmp_path / "off.toml"
     off.write_text(path.read_text() + "[firmware]\nlearn_motor_balance = false\n")
     assert Mission(SMALL, load_config(off), seed=1).run()["motors"]["measured_gains"] == [1, 1]
+
+
+@pytest.mark.parametrize("seed, start_offset_m", [(0, 0.025), (1, -0.025)])
+def test_through_open_cells_the_posts_bring_the_mouse_back_towards_its_line(
+        seed, start_offset_m):
+    """A 3x8 floor with boundary walls only, the mouse put 25 mm off the middle column's
+    centre line (as a turn's error can leave it, a post 17 mm from its side): the side
+    walls a cell away are out of the wall PID's reach, and only the lone posts the side
+    parts pass can show the offset. A post reads long (its edges, what lies beyond it),
+    so it only ever says the mouse is at least so far off: seven cells north the mouse
+    is within 16 mm of the line (without the posts it held its 25 mm)."""
+    import mujoco
+    from helpers import open_maze
+
+    maze = open_maze(3, 8)
+    maze = type(maze).from_cell_walls(3, 8, maze.has_wall, start=(1, 0), goals=((1, 7),))
+    mission = Mission(maze, load_config(None, "contest"), seed=seed)
+    sim = mission.sim
+    cell = sim.scale.cell
+    sim.data.qpos[0] += start_offset_m
+    mujoco.mj_forward(sim.model, sim.data)
+    sim._update_tof(force=True)
+    offsets = {}
+
+    class Track:
+        def start(self, sim, telemetry): pass
+
+        def step(self, sim, telemetry, readings, command):
+            x, y = sim.position()
+            row = math.floor(y / cell - 0.5)
+            if row >= 1 and row not in offsets:
+                offsets[row] = x - 1.5 * cell
+
+        def finish(self, report): pass
+
+    mission.observer = Track()
+    mission.config = dataclasses.replace(mission.config, run=RunConfig(time_limit_s=4.0))
+    mission.run()
+    assert abs(offsets[1]) > 0.015  # still well off at the first cell centre past the start's
+    assert abs(offsets[6]) < 0.016, offsets

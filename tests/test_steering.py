@@ -144,3 +144,63 @@ def test_a_wall_askew_corrects_the_heading_only_where_asked(fit_heading):
     expected = 0.5 * math.asin(0.0005 / 0.010 * 1.0) if fit_heading else 0.0
     assert odometry.theta == pytest.approx(expected, abs=math.radians(0.3))
     assert s.wall_heading.corrections == (1 if fit_heading else 0)
+
+
+def post_fixes():
+    from controllers.steering import PostFixes
+
+    config = FirmwareConfig()
+    return PostFixes(WallSensing(config), config.geometry.cell_m, config.geometry.side_ranging_s)
+
+
+def pass_by(fixes, side, readings_mm, start_m=0.0, step_m=0.010, near_post=True):
+    """Fresh rangings of ``side`` 25 ms and ``step_m`` apart: what the last one gives."""
+    result = None
+    for i, reading in enumerate(readings_mm):
+        t = (start_m + i * step_m) / 0.4
+        result = fixes.ranged(side, reading, t, start_m + i * step_m, lambda: not near_post)
+    return result
+
+
+def test_a_lone_post_bounds_the_offset_by_its_second_closest_ranging():
+    """Open, a post's face and edge, open again. A post reads long, never short: the
+    second closest ranging plus 2.7 mm of noise is as far as the post can be. The
+    nominal side reading is 56 mm: a left post within 54.7 mm puts the mouse at least
+    1.3 mm left of the line; a right one within 52.7 mm at least 3.3 mm right of it."""
+    from controllers.sensing import LEFT, RIGHT
+
+    left = pass_by(post_fixes(), LEFT, [255, 58, 50, 52, 255])
+    assert left[0] == pytest.approx(0.0013) and left[1] is None
+    right = pass_by(post_fixes(), RIGHT, [255, 50, 51, 48, 255])
+    assert right[0] is None and right[1] == pytest.approx(-0.0033)
+
+
+def test_a_crosstalk_return_does_not_tighten_a_posts_bound():
+    from controllers.sensing import LEFT
+
+    bound = pass_by(post_fixes(), LEFT, [255, 20, 70, 255])  # 20: a spurious return
+    assert bound[0] == pytest.approx((56 - 72.7) / 1000) and bound[1] is None
+
+
+def test_what_is_not_a_lone_post_bounds_nothing():
+    from controllers.sensing import LEFT
+
+    crosstalk = pass_by(post_fixes(), LEFT, [255, 40, 255])  # one short return
+    wall = pass_by(post_fixes(), LEFT, [255] + [56] * 8 + [255])  # 80 mm: a wall
+    from_the_start = pass_by(post_fixes(), LEFT, [50, 51, 255])  # never seen open first
+    mid_cell = pass_by(post_fixes(), LEFT, [255, 50, 51, 255], near_post=False)
+    assert (crosstalk, wall, from_the_start, mid_cell) == (None,) * 4
+
+
+def test_without_walls_the_mouse_heads_back_to_the_centre_line():
+    """Known to be 10 mm left of the line with no walls in reach, the encoder PID's
+    target turns right of the heading, by atan(10 mm / a cell) in counts."""
+    import math
+
+    s, odometry = steering()
+    odometry.lateral.offset_m = 0.010
+    r = Readings(t_ms=0, tof_mm={"left": 255, "right": 255}, encoders=(0, 0))
+    s.update(r, 0.002, 0, 0.4, lambda: True)
+    expected = -math.atan2(0.010, 0.180) * 2 * odometry.counts_per_rad
+    assert s.enc_pid.error == pytest.approx(expected)
+
