@@ -182,7 +182,8 @@ class Straight:
         encoders, ref = odo.encoders, self.ref
         diff = (encoders[1] - ref[1]) - (encoders[0] - ref[0])
         steer = m.steering.update(readings, dt, diff, speed * r, lambda: m.sensing.clear_of_posts(
-            travelled, self.next_sense_m, speed * r), travelled, fit_heading=self.search)
+            travelled, self.next_sense_m, speed * r), travelled, fit_heading=self.search,
+            by_heading=not self.search)
         return _pwm(base - steer), _pwm(base + steer)
 
 

@@ -107,16 +107,23 @@ class Steering:
         return diff + (odo.cardinal(odo.heading) - odo.theta) * 2 * odo.counts_per_rad
 
     def update(self, readings: Readings, dt: float, diff: int, speed_mps: float,
-               clear_of_posts, travelled: float = 0.0, fit_heading: bool = True) -> float:
+               clear_of_posts, travelled: float = 0.0, fit_heading: bool = True,
+               by_heading: bool = False) -> float:
         """The PWM difference for this period: ``diff`` is the right-minus-left count
         difference on this straight (``travelled`` metres along it so far),
         ``clear_of_posts()`` whether a side ranging may correct the odometry,
         ``fit_heading`` whether the side walls' slope may correct the heading (at the
-        search's speed: a speedrun's stretch of wall has too few rangings to fit).
+        search's speed: a speedrun's stretch of wall has too few rangings to fit),
+        ``by_heading`` whether the walls steer through the heading (a speedrun's).
 
         The wall PID's output shrinks in proportion above the search speed: a heading
         error moves the mouse sideways in proportion to its speed, so the same gains
-        would overcorrect, and oscillate, on a fast speedrun straight."""
+        would overcorrect, and oscillate, on a fast speedrun straight. Even so, out of
+        a turn 24 mm off the line at 1 m/s it swung 12 degrees either way and met the
+        wall (uk1990f, contest world, seed 3). ``by_heading`` steers on the lateral
+        estimate instead (the walls range it, the encoders carry it between): a
+        heading back to the line that takes the offset out over a distance, not a
+        time (``_back_to_line``), held by the encoder PID, whatever the speed."""
         mode, offset_mm, sides = self.sensing.side_offset(readings)
         odo = self.odometry
         for side, reading in zip((LEFT, RIGHT), sides):
@@ -131,15 +138,15 @@ class Steering:
             self._side_mode = mode
             self._wall_steer = 0.0
             self._last_side = None
-            if not mode:
+            if not mode and not by_heading:
                 # Walls gone: back to the cardinal heading. Holding the count difference
                 # of the moment would keep whatever angle the wall PID was steering at,
                 # and the mouse would drift sideways for the rest of the straight.
                 self._enc_target = self._heading_target(diff)
                 self.enc_pid.reset()
-        if not mode:
+        if not mode and not by_heading:
             return self.enc_pid.update(self._enc_target + self._back_to_line(), diff, dt)
-        if sides != self._last_side:  # a fresh ranging: the ToF updates slowly
+        if mode and sides != self._last_side:  # a fresh ranging: the ToF updates slowly
             since = odo.t - self._last_side_t if self._last_side is not None else dt
             self._last_side = sides
             self._last_side_t = odo.t
@@ -153,6 +160,9 @@ class Steering:
                 # ranging above the wall PID's speed is of a longer stretch driven
                 rangings = max(1.0, speed_mps / self.reference_speed_mps)
                 odo.trust_heading(1 - (1 - self.heading_trust) ** rangings)
+        if by_heading:
+            return self.enc_pid.update(self._heading_target(diff) + self._back_to_line(),
+                                       diff, dt)
         steer = self._wall_steer * min(1.0, self.reference_speed_mps
                                        / max(speed_mps, SLOWEST_SPEED_MPS))
         # steer > 0 turns left (anticlockwise): not beyond the steering limit

@@ -204,3 +204,18 @@ def test_without_walls_the_mouse_heads_back_to_the_centre_line():
     expected = -math.atan2(0.010, 0.180) * 2 * odometry.counts_per_rad
     assert s.enc_pid.error == pytest.approx(expected)
 
+
+def test_a_speedrun_straight_steers_back_to_the_line_through_the_heading():
+    """20 mm left of the line between two walls at 1 m/s: by the heading, the encoder
+    PID's error is the heading back to the line (atan(20 mm / a cell) = 6.3 degrees,
+    at most 4), whatever the speed; the wall PID does not steer."""
+    import math
+
+    s, odometry = steering()
+    r = Readings(t_ms=0, tof_mm={"left": 36, "right": 76}, encoders=(0, 0))
+    steer = s.update(r, 0.002, 0, 1.0, lambda: True, fit_heading=False, by_heading=True)
+    assert odometry.lateral.offset_m == pytest.approx(0.020)
+    expected = -math.radians(4.0) * 2 * odometry.counts_per_rad
+    assert s.enc_pid.error == pytest.approx(expected)
+    config = FirmwareConfig()  # its first update: kp and one period's integral
+    assert steer == pytest.approx((config.enc_kp + config.enc_ki * 0.002) * expected)
