@@ -21,7 +21,7 @@ from .config import (
 )
 from .motion import MotionStats
 from .profile import trapezoid_s
-from .wallmap import UNREACHABLE, Cell, WallMap, straight_runs
+from .wallmap import UNREACHABLE, Cell, WallMap, step, straight_runs
 
 
 class TimeBudget:
@@ -66,7 +66,6 @@ class TimeBudget:
         per_pwm = (stats.cruise_rad_s_per_pwm if stats.cruise_samples >= CRUISE_MIN_SAMPLES
                    else 1 / cfg.pwm_per_wheel_rad_s) * g.wheel_radius_m  # m/s per PWM
         profile = cfg.speedrun_profile()
-        cruise = (cfg.pwm_for_speed(profile.cruise_mps) - cfg.min_pwm) * per_pwm
         accel = cfg.pwm_rate_for(profile.accel_mps2) * per_pwm
         smooth = self.turn_size_m > 0
         corner = (cfg.search_turn_pwm - cfg.min_pwm) * per_pwm if smooth else 0.0
@@ -74,9 +73,14 @@ class TimeBudget:
         total = turn_s * (len(runs) - 1) + SPEEDRUN_SETTLE_S * len(runs)  # corners, settling
         if runs[0][0] != g.start_heading:
             total += stats.longest_spin_s
-        for i, (_, cells) in enumerate(runs):
+        cell = path[0]
+        for i, (direction, cells) in enumerate(runs):
             first, last = i == 0, i == len(runs) - 1
             distance = cells * g.cell_m - self.turn_size_m * smooth * ((not first) + (not last))
+            cruise_pwm = cfg.speedrun_cruise_pwm(self.walls.open_stretch(cell, direction, cells))
+            cruise = (cruise_pwm - cfg.min_pwm) * per_pwm
             total += trapezoid_s(distance, 0.0 if first else corner, 0.0 if last else corner,
                                  cruise, accel, profile.decel_mps2)
+            for _ in range(cells):
+                cell = step(cell, direction)
         return total

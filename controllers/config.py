@@ -280,6 +280,14 @@ a fifth less (the contest world's floor_friction_spread); and a tyre that slips 
 than the other makes the encoders see a turn the mouse did not make, which the encoder
 PID then steers into (a 5x3 generated maze, 7, contest world: at a third of the grip
 14 degrees off in 0.3 s out of the start, into the wall)."""
+OPEN_STRETCH_CELLS = 3
+"""A speedrun straight through this many cells in a row with no side wall, on a mouse
+without a gyro, cruises no faster than the search: there nothing but the posts checks
+the encoders' heading, and a post is read well enough to bound the offset only at the
+search's speed (at 0.62 m/s a post 27 mm away read 70 to 150 mm: the cone and the
+ranging window are mostly of what lies beyond it). A degree and a half off at
+1.07 m/s took the mouse 43 mm across in seven open cells and into a post (kilkai,
+contest world, seed 0)."""
 SPEEDRUN_SETTLE_S = 0.1
 """Seconds a speedrun loses per straight run to settling, in its estimate."""
 CRUISE_MIN_SAMPLES = 200
@@ -462,6 +470,15 @@ class FirmwareConfig:
             cruise_mps=chosen(self.speedrun_speed_mps, SPEEDRUN_TOP_SPEED_SHARE * g.top_speed_mps),
             accel_mps2=chosen(self.speedrun_accel_mps2, grip),
             decel_mps2=chosen(self.speedrun_decel_mps2, grip))
+
+    def speedrun_cruise_pwm(self, open_cells: int) -> int:
+        """The speedrun's cruise PWM on a straight with ``open_cells`` in a row without a
+        side wall: the profile's, but at most the search's (``base_pwm``) through an
+        open stretch (OPEN_STRETCH_CELLS) on a mouse without a gyro."""
+        cruise = self.pwm_for_speed(self.speedrun_profile().cruise_mps)
+        if self.geometry.has_gyro or open_cells < OPEN_STRETCH_CELLS:
+            return cruise
+        return min(cruise, self.base_pwm)
 
     def pwm_for_speed(self, speed_mps: float) -> int:
         """The PWM that cruises at ``speed_mps`` by the motor calibration (at most full

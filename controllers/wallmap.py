@@ -63,6 +63,20 @@ class WallMap:
         row, i = self._slot(cell, d)
         return row[i]
 
+    def open_stretch(self, cell: Cell, d: int, cells: int) -> int:
+        """The most cells in a row with no side wall known on either side, of the
+        ``cells`` a straight enters from ``cell`` going ``d``."""
+        longest = run = 0
+        for _ in range(cells):
+            cell = step(cell, d)
+            sides = (self.wall(cell, (d + 1) % 4), self.wall(cell, (d + 3) % 4))
+            if True not in sides:
+                run += 1
+                longest = max(longest, run)
+            else:
+                run = 0
+        return longest
+
     def set_wall(self, cell: Cell, d: int, present: bool | None) -> None:
         """``present`` None: unknown again."""
         row, i = self._slot(cell, d)

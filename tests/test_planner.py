@@ -170,3 +170,26 @@ def test_a_wall_corrected_on_the_way_home_sends_the_mouse_back_to_prove():
     walls.set_wall((1, 0), EAST, False)  # seen open: proven, and home the short way
     odo.cell = (1, 0)
     assert p.next_direction() == WEST and p.phase == RETURN
+
+
+def test_a_speedrun_straight_through_open_cells_cruises_at_the_search_speed():
+    """Three cells in a row with no side wall, on a mouse without a gyro: no faster than
+    the search (``base_pwm``), and the budget prices it so; with a wall beside the
+    middle one (two open cells, then one), or with a gyro, at the speedrun's cruise."""
+    path = [(1, y) for y in range(5)]
+    p, walls, _ = planner(start=(1, 0))
+    for y in range(5):
+        walls.set_wall((1, y), EAST, False)
+        walls.set_wall((1, y), WEST, False)
+    capped = p.speedrun_moves(path)[0]
+    capped_s = p.budget.speedrun_estimate(path)
+    assert capped.max_pwm == FirmwareConfig().base_pwm
+    walls.set_wall((1, 2), EAST, True)
+    assert walls.open_stretch((1, 0), NORTH, 4) == 2
+    assert p.speedrun_moves(path)[0].max_pwm == 176
+    assert p.budget.speedrun_estimate(path) < capped_s
+    g, gyro_walls, _ = planner(start=(1, 0), has_gyro=True)
+    for y in range(5):
+        gyro_walls.set_wall((1, y), EAST, False)
+        gyro_walls.set_wall((1, y), WEST, False)
+    assert g.speedrun_moves(path)[0].max_pwm == 176
