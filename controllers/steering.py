@@ -89,11 +89,14 @@ class Steering:
             return -left if left is not None else 0.0
         return right if right is not None else 0.0
 
-    def _back_to_line(self) -> float:
+    def _back_to_line(self, seen_m: float | None = None) -> float:
         """The count difference, on top of the cardinal heading's, that heads the mouse
-        back to the centre line (nothing while the offset is not known)."""
+        back to the centre line: from the lateral estimate, or without one from the
+        offset ``seen_m`` the walls in view give (nothing without either)."""
         odo = self.odometry
         offset = odo.lateral.offset_m
+        if offset is None:
+            offset = seen_m
         if offset is None:
             return 0.0
         limit = self.line_max_rad
@@ -161,7 +164,11 @@ class Steering:
                 rangings = max(1.0, speed_mps / self.reference_speed_mps)
                 odo.trust_heading(1 - (1 - self.heading_trust) ** rangings)
         if by_heading:
-            return self.enc_pid.update(self._heading_target(diff) + self._back_to_line(),
+            # the walls in view steer even where the estimate does not take them (a
+            # ranging of two walls that puts the mouse beyond its limit, out of a turn
+            # started 40 mm early: gen16-006, contest world, seed 2), as the wall PID did
+            seen = offset_mm / MM_PER_M if mode else None
+            return self.enc_pid.update(self._heading_target(diff) + self._back_to_line(seen),
                                        diff, dt)
         steer = self._wall_steer * min(1.0, self.reference_speed_mps
                                        / max(speed_mps, SLOWEST_SPEED_MPS))

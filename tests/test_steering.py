@@ -219,3 +219,16 @@ def test_a_speedrun_straight_steers_back_to_the_line_through_the_heading():
     assert s.enc_pid.error == pytest.approx(expected)
     config = FirmwareConfig()  # its first update: kp and one period's integral
     assert steer == pytest.approx((config.enc_kp + config.enc_ki * 0.002) * expected)
+
+
+def test_a_speedrun_straight_steers_on_the_walls_in_view_beyond_the_estimates_limit():
+    """Two walls that put the mouse 42 mm off the line (out of a turn started 40 mm
+    early), beyond what the lateral estimate takes: the walls in view still steer it
+    back, at the steepest 4 degrees."""
+    import math
+
+    s, odometry = steering()
+    r = Readings(t_ms=0, tof_mm={"left": 14, "right": 98}, encoders=(0, 0))
+    s.update(r, 0.002, 0, 0.6, lambda: True, fit_heading=False, by_heading=True)
+    assert odometry.lateral.offset_m is None
+    assert s.enc_pid.error == pytest.approx(-math.radians(4.0) * 2 * odometry.counts_per_rad)
