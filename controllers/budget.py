@@ -21,7 +21,7 @@ from .config import (
 )
 from .motion import MotionStats
 from .profile import trapezoid_s
-from .wallmap import UNREACHABLE, Cell, WallMap, step, straight_runs
+from .wallmap import UNREACHABLE, Cell, WallMap, straight_runs
 
 
 class TimeBudget:
@@ -73,14 +73,14 @@ class TimeBudget:
         total = turn_s * (len(runs) - 1) + SPEEDRUN_SETTLE_S * len(runs)  # corners, settling
         if runs[0][0] != g.start_heading:
             total += stats.longest_spin_s
-        cell = path[0]
+        at = 0  # the index in ``path`` of the cell the run starts from
         for i, (direction, cells) in enumerate(runs):
             first, last = i == 0, i == len(runs) - 1
             distance = cells * g.cell_m - self.turn_size_m * smooth * ((not first) + (not last))
-            cruise_pwm = cfg.speedrun_cruise_pwm(self.walls.open_stretch(cell, direction, cells))
+            open_cells = self.walls.open_stretch(path[at], direction, cells)
+            cruise_pwm = cfg.speedrun_cruise_pwm(open_cells)
             cruise = (cruise_pwm - cfg.min_pwm) * per_pwm
             total += trapezoid_s(distance, 0.0 if first else corner, 0.0 if last else corner,
                                  cruise, accel, profile.decel_mps2)
-            for _ in range(cells):
-                cell = step(cell, direction)
+            at += cells
         return total

@@ -17,7 +17,7 @@ from .hal import EXPLORE, RETURN
 from .motion import MotionStats, SmoothTurn, Spin, Straight
 from .odometry import Odometry
 from .strategies import Leg, legs, unproven_cells
-from .wallmap import UNREACHABLE, Cell, WallMap, step, straight_runs
+from .wallmap import UNREACHABLE, Cell, WallMap, straight_runs
 
 ARRIVED = "arrived"
 """What :meth:`Planner.next_direction` says when the leg's target is reached."""
@@ -153,19 +153,19 @@ class Planner:
         runs = straight_runs(path)
         heading, rolling = self.odometry.heading, False
         moves: list = []
-        cell = path[0] if path else None
+        at = 0  # the index in ``path`` of the cell the run starts from
         for i, (direction, cells) in enumerate(runs):
             turn = (direction - heading) % 4
             if turn and not rolling:
                 moves.append(Spin(turn))
             rolling = i + 1 < len(runs) and self.smooth_turns
-            cruise_pwm = cfg.speedrun_cruise_pwm(self.walls.open_stretch(cell, direction, cells))
+            open_cells = self.walls.open_stretch(path[at], direction, cells)
+            cruise_pwm = cfg.speedrun_cruise_pwm(open_cells)
             moves.append(Straight(cruise_pwm, ramp,
                                   decel_mps2=profile.decel_mps2, end_m=cells * cell_m,
                                   into_turn=rolling, search=False))
             if rolling:
                 moves.append(SmoothTurn((runs[i + 1][0] - direction) % 4))
             heading = direction
-            for _ in range(cells):
-                cell = step(cell, direction)
+            at += cells
         return moves
