@@ -55,10 +55,10 @@ class TimeBudget:
 
     def speedrun_estimate(self, path: list[Cell]) -> float:
         """Seconds a speedrun along ``path`` takes: each straight run accelerating and
-        braking at the speedrun's rates between rest or the turns' speed and its
-        cruise speed, and the longest turn timed so far at each corner (smooth, or in
-        place when the speedrun turns in place). The speeds are the ones measured
-        cruising at the base PWM, scaled to the PWM."""
+        braking at the speedrun's rates (a staircase's steps at the search's) between
+        rest or the turns' speed and its cruise speed, and the longest turn timed so far
+        at each corner (smooth, or in place when the speedrun turns in place). The
+        speeds are the ones measured cruising at the base PWM, scaled to the PWM."""
         cfg, g, stats = self.config, self.config.geometry, self.stats
         runs = straight_runs(path)
         if not runs:
@@ -67,6 +67,7 @@ class TimeBudget:
                    else 1 / cfg.pwm_per_wheel_rad_s) * g.wheel_radius_m  # m/s per PWM
         profile = cfg.speedrun_profile()
         accel = cfg.pwm_rate_for(profile.accel_mps2) * per_pwm
+        search_accel = cfg.accel_pwm_per_s * per_pwm  # a staircase's steps
         smooth = self.turn_size_m > 0
         corner = (cfg.search_turn_pwm - cfg.min_pwm) * per_pwm if smooth else 0.0
         turn_s = stats.longest_arc_s if smooth else stats.longest_spin_s
@@ -77,10 +78,14 @@ class TimeBudget:
         for i, (direction, cells) in enumerate(runs):
             first, last = i == 0, i == len(runs) - 1
             distance = cells * g.cell_m - self.turn_size_m * smooth * ((not first) + (not last))
-            open_cells = self.walls.open_stretch(path[at], direction, cells)
-            cruise_pwm = cfg.speedrun_cruise_pwm(open_cells)
+            if cfg.staircase_step(cells, smooth and not first and not last):
+                cruise_pwm, ramp, decel = cfg.base_pwm, search_accel, cfg.decel_mps2
+            else:
+                open_cells = self.walls.open_stretch(path[at], direction, cells)
+                cruise_pwm, ramp, decel = (cfg.speedrun_cruise_pwm(open_cells), accel,
+                                           profile.decel_mps2)
             cruise = (cruise_pwm - cfg.min_pwm) * per_pwm
             total += trapezoid_s(distance, 0.0 if first else corner, 0.0 if last else corner,
-                                 cruise, accel, profile.decel_mps2)
+                                 cruise, ramp, decel)
             at += cells
         return total

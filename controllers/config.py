@@ -280,6 +280,16 @@ a fifth less (the contest world's floor_friction_spread); and a tyre that slips 
 than the other makes the encoders see a turn the mouse did not make, which the encoder
 PID then steers into (a 5x3 generated maze, 7, contest world: at a third of the grip
 14 degrees off in 0.3 s out of the start, into the wall)."""
+STAIRCASE_STEP_CELLS = 1
+"""A speedrun straight of at most this many cells between two smooth turns is a step of
+a staircase, driven as the search drives it: the search's speed and ramps, the wall PID
+steering on the walls in view and fitting the heading, the front wall placing the next
+turn. A step has too little wall to fit the heading on, and over zigzag's staircase of
+230 steps the encoders' heading went 5 to 9 degrees wrong however the steps were
+driven; steered through that heading, the mouse ended in a wall on every seed of the
+contest world. Steered on the walls, with the front wall placing each turn, it raced
+on every seed (the front ranging places a turn a few millimetres late: 2 to 5% of the
+staircase's time). The steps are too short to reach more than the turn's speed."""
 OPEN_STRETCH_CELLS = 3
 """A speedrun straight through this many cells in a row with no side wall, on a mouse
 without a gyro, cruises no faster than the search: there nothing but the posts checks
@@ -470,6 +480,12 @@ class FirmwareConfig:
             cruise_mps=chosen(self.speedrun_speed_mps, SPEEDRUN_TOP_SPEED_SHARE * g.top_speed_mps),
             accel_mps2=chosen(self.speedrun_accel_mps2, grip),
             decel_mps2=chosen(self.speedrun_decel_mps2, grip))
+
+    @staticmethod
+    def staircase_step(cells: int, between_turns: bool) -> bool:
+        """A speedrun straight of ``cells`` is a staircase's step, driven as the search
+        drives it (STAIRCASE_STEP_CELLS)."""
+        return between_turns and cells <= STAIRCASE_STEP_CELLS
 
     def speedrun_cruise_pwm(self, open_cells: int) -> int:
         """The speedrun's cruise PWM on a straight with ``open_cells`` in a row without a

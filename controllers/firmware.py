@@ -253,7 +253,9 @@ class MouseFirmware:
             self._wall_ahead_check(readings, straight, travelled)
         if self.state == DRIVE and self.phase != RACE:
             self._wall_gone_check(readings, straight, travelled)
-        if self.state == DRIVE and (straight.stop_m is not None or straight.turn_m is not None):
+        # the search's straights, and the speedrun's staircase steps, driven as the search's
+        if ((self.state == DRIVE or not straight.by_heading)
+                and (straight.stop_m is not None or straight.turn_m is not None)):
             self._front_correction(straight)
         if self.phase != RACE:
             if straight is not self._sampled_straight:  # votes are along one straight

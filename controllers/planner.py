@@ -146,7 +146,8 @@ class Planner:
 
     def speedrun_moves(self, path: list[Cell]) -> list:
         """The moves that race ``path`` from the start: a straight per run, braking
-        into a smooth turn to the next (or to a stop and a turn in place)."""
+        into a smooth turn to the next (or to a stop and a turn in place); a staircase's
+        steps at the search's speed (STAIRCASE_STEP_CELLS)."""
         cfg, cell_m = self.config, self.config.geometry.cell_m
         profile = cfg.speedrun_profile()
         ramp = cfg.pwm_rate_for(profile.accel_mps2)
@@ -158,12 +159,15 @@ class Planner:
             turn = (direction - heading) % 4
             if turn and not rolling:
                 moves.append(Spin(turn))
-            rolling = i + 1 < len(runs) and self.smooth_turns
-            open_cells = self.walls.open_stretch(path[at], direction, cells)
-            cruise_pwm = cfg.speedrun_cruise_pwm(open_cells)
-            moves.append(Straight(cruise_pwm, ramp,
-                                  decel_mps2=profile.decel_mps2, end_m=cells * cell_m,
-                                  into_turn=rolling, search=False))
+            rolled_in, rolling = rolling, i + 1 < len(runs) and self.smooth_turns
+            if cfg.staircase_step(cells, rolled_in and rolling):
+                moves.append(Straight(cfg.base_pwm, cfg.accel_pwm_per_s, end_m=cells * cell_m,
+                                      into_turn=rolling, search=False))
+            else:
+                open_cells = self.walls.open_stretch(path[at], direction, cells)
+                moves.append(Straight(cfg.speedrun_cruise_pwm(open_cells), ramp,
+                                      decel_mps2=profile.decel_mps2, end_m=cells * cell_m,
+                                      into_turn=rolling, search=False, by_heading=True))
             if rolling:
                 moves.append(SmoothTurn((runs[i + 1][0] - direction) % 4))
             heading = direction

@@ -1170,3 +1170,73 @@ def test_a_heading_believed_askew_is_put_right_by_the_side_walls(by_the_walls):
         assert firmware.steering.wall_heading.corrections >= 3 and off_deg < 0.3
     else:
         assert off_deg == pytest.approx(3.0, abs=0.3)
+
+
+class SlippingTurns(KinematicMouse):
+    """Each turn leaves the mouse a little anticlockwise of what its wheels turned, the
+    same way whichever way it turns (in MuJoCo's contest world the tyres slip so, a few
+    hundredths of a degree a turn beyond what the walls fit)."""
+
+    def __init__(self, maze, slip: float):
+        super().__init__(maze)
+        self.slip = slip
+        """Radians of slip per radian turned."""
+
+    def step(self, command):
+        yaw = self.yaw
+        readings = super().step(command)
+        self.yaw += self.slip * abs(self.yaw - yaw)
+        return readings
+
+
+def staircase(size: int) -> list:
+    """The cells of a staircase from (0, 0) to (size - 1, size - 1): a step north, a step
+    east, and so on."""
+    cells = [(0, 0)]
+    while cells[-1] != (size - 1, size - 1):
+        x, y = cells[-1]
+        cells.append((x, y + 1) if len(cells) % 2 else (x + 1, y))
+    return cells
+
+
+def corridor_maze(cells: list) -> Maze:
+    """One corridor through ``cells``, from the first to the goal, the last."""
+    from mousesim.maze import EAST, NORTH, SOUTH, WEST
+
+    opening = set()
+    for (x0, y0), (x1, y1) in zip(cells, cells[1:]):
+        there, back = {(0, 1): (NORTH, SOUTH), (1, 0): (EAST, WEST),
+                       (0, -1): (SOUTH, NORTH), (-1, 0): (WEST, EAST)}[x1 - x0, y1 - y0]
+        opening |= {((x0, y0), there), ((x1, y1), back)}
+    return Maze.from_cell_walls(max(x for x, _ in cells) + 1, max(y for _, y in cells) + 1,
+                                lambda c, d: (c, d) not in opening,
+                                start=cells[0], goals=(cells[-1],))
+
+
+def test_a_staircase_is_raced_on_its_walls_whatever_the_turns_leave_of_the_heading():
+    """A staircase of one-cell steps, each turn slipping 0.3% of its angle anticlockwise
+    whichever way it turns, more than a step's walls can fit: the speedrun drives its
+    steps as the search does, steered on the walls with the front wall placing each
+    turn, and keeps within 20 mm of the centre line on every step (17 mm at worst, out
+    of a turn that the heading left some degrees off). Steered through the heading at
+    the speedrun's ramps, as its longer straights are, it was 46 mm off on a step."""
+    cells = staircase(7)
+    maze = corridor_maze(cells)
+    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze)))
+    mouse = SlippingTurns(maze, slip=0.003)
+    readings, worst = mouse.readings(), 0.0
+    steps = set(cells[2:-2])  # the first run and the last are straights of the speedrun's own
+    for _ in range(round(400.0 / mouse.dt)):
+        command = firmware.loop(readings)
+        t = firmware.telemetry()
+        if t.phase == WAIT:
+            mouse.button_until = mouse.t + 0.05
+        if t.phase == RACE and t.sub_state == "srDriving" and mouse.cell in steps:
+            x, y = mouse.cell
+            across = mouse.x - (x + 0.5) * CELL if t.heading in "NS" else mouse.y - (y + 0.5) * CELL
+            worst = max(worst, abs(across))
+        if t.phase in (DONE, FAILED):
+            break
+        readings = mouse.step(command)
+    assert t.phase == DONE and mouse.cell == cells[-1]
+    assert worst < 0.02

@@ -193,3 +193,25 @@ def test_a_speedrun_straight_through_open_cells_cruises_at_the_search_speed():
         gyro_walls.set_wall((1, y), EAST, False)
         gyro_walls.set_wall((1, y), WEST, False)
     assert g.speedrun_moves(path)[0].max_pwm == 176
+
+
+def test_a_staircase_steps_are_driven_as_the_search_drives_them():
+    """One-cell runs between two smooth turns are a staircase's steps: the search's
+    speed and ramps, steered by the walls; the runs into the staircase and out of it are
+    the speedrun's, steered through the heading."""
+    path = [(0, 0), (0, 1), (1, 1), (1, 2), (2, 2), (2, 3), (2, 4)]
+    p, _, _ = planner()
+    straights = [m for m in p.speedrun_moves(path) if isinstance(m, Straight)]
+    assert [s.end_m / 0.18 for s in straights] == pytest.approx([1, 1, 1, 1, 2])
+    first, *steps, last = straights
+    config = FirmwareConfig()
+    for step in steps:
+        assert (step.max_pwm, step.accel, step.decel_mps2) == (
+            config.base_pwm, config.accel_pwm_per_s, None)
+        assert step.into_turn and not step.by_heading
+    assert first.by_heading and last.by_heading and first.max_pwm == last.max_pwm == 176
+    # a two-cell run between turns is no step
+    p, _, _ = planner()
+    longer = [(0, 0), (0, 1), (1, 1), (2, 1), (2, 2)]
+    middle = [m for m in p.speedrun_moves(longer) if isinstance(m, Straight)][1]
+    assert middle.by_heading and middle.max_pwm == 176
