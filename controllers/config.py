@@ -83,11 +83,19 @@ WEAK_WALL_CHECK_PERIODS = 5
 """A side wall or opening believed on the way in on weak evidence gives way to a pass of
 at least this many control periods (10 ms; the votes begin a ranging period after the
 sensor entered the cell, so each is of a ranging taken wholly inside it): a wall decided
-from fewer than DOUBTFUL_PERIODS of votes or an opening from none (the sense point's
-last reading: a half-size cell leaves room for about one ranging before it, a turn
-just before it for none; uk2009q, contest world, seed 2: a lost ranging there, an
-opening believed, and the pass's 8 periods of wall left unheard), or one decided on
-votes of which some were a spurious short ranging's, taken back since."""
+from fewer than DOUBTFUL_PERIODS of votes or an opening from fewer than
+WEAK_OPENING_PERIODS (from none, the sense point's last reading, where a half-size cell
+leaves room for about one ranging before it and a turn just before it for none; uk2009q,
+contest world, seed 2: a lost ranging there, an opening believed, and the pass's 8
+periods of wall left unheard), or one decided on votes of which some were a spurious
+short ranging's, taken back since."""
+WEAK_OPENING_PERIODS = 13
+"""An opening decided on the way in from fewer control periods of votes than this (a
+side ranging period, 25 ms, at the 2 ms control period) is weak as one from none is: a
+single lost ranging reads out of range for as long. AAMCUCLAMM2018, contest world,
+seed 2: a wall believed open on 10 periods of a lost ranging, then seen on a majority
+of the 24 periods the mouse passed it in a turn, too few for a wall believed on
+strong evidence."""
 DOUBTFUL_PERIODS = 2
 """A wall decided on the way in from fewer control periods of votes than this (none
 counted: the sense point's own reading) is doubted first when there is no path."""

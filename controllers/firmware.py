@@ -49,6 +49,7 @@ from .config import (
     WALL_AHEAD_AGREE_CELLS,
     WALL_AHEAD_MARGIN_CELLS,
     WALL_AHEAD_RANGINGS,
+    WEAK_OPENING_PERIODS,
     WEAK_WALL_CHECK_PERIODS,
     WHEEL_HELD_MIN_COUNTS,
     WHEEL_HELD_SHARE,
@@ -594,8 +595,8 @@ class MouseFirmware:
                     self._doubtful.pop(key, None)
                 if not (present or periods or at_centre):
                     self._unsure_openings.add(direction)
-                    if turn != FRONT:
-                        self._weak_openings.add(key)
+                if not (present or at_centre) and periods < WEAK_OPENING_PERIODS and turn != FRONT:
+                    self._weak_openings.add(key)
         if not at_centre:  # it came in from behind
             self.walls.set_wall(cell, (heading + 2) % 4, False)
         self.walls.visit(cell)

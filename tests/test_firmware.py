@@ -27,7 +27,7 @@ from controllers.firmware import (
 from controllers.hal import Command, Readings
 from controllers.motion import SmoothTurn, Straight
 from controllers.sensing import LEFT, RIGHT, PassedCell, Votes
-from controllers.wallmap import step, wall_key
+from controllers.wallmap import EAST, NORTH, step, wall_key
 from mousesim import mazegen
 from mousesim.maze import Maze
 
@@ -570,6 +570,34 @@ def test_a_side_wall_misread_where_the_mouse_stops_or_turns_is_corrected_there()
     assert believed_walls_are_true(t, maze)
     assert firmware.walls_corrected >= len(misread)
     assert len(cells) - 1 == maze.shortest_path_length()
+
+
+@pytest.mark.parametrize("entry_periods, closed", [(10, True), (13, False)])
+def test_a_side_opening_seen_for_less_than_a_ranging_gives_way_to_a_short_pass(
+        entry_periods, closed):
+    """A left wall decided open on the way in from ``entry_periods`` control periods of
+    votes, then seen on 20 of the 24 periods of the pass the mouse made before turning
+    away (AAMCUCLAMM2018, contest world, seed 2: 10 periods of a lost ranging, and a
+    pass cut short by a right turn). Less than a side ranging period (a lost ranging
+    reads out of range for as long) is weak evidence, and the short pass closes it; an
+    opening seen for a ranging period or more gives way only to a pass of
+    CHECK_MIN_PERIODS."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    odo = firmware.odometry
+    odo.cell, odo.heading = (0, 1), EAST
+    firmware.sensing.cell_walls = lambda readings, at_centre, sense_m=None: [
+        (0, False, 30), (3, False, entry_periods), (1, True, 30)]
+    firmware._log_walls(Readings(t_ms=0, tof_mm={}, encoders=(0, 0)), at_centre=False)
+    assert firmware.walls.wall((0, 1), NORTH) is False
+    wall, opening = Votes(), Votes()
+    for period in range(24):
+        wall.add(period % 6 != 0)  # 20 of 24: the wall, and a lost ranging's periods
+        opening.add(False)
+    firmware.sensing.passed = PassedCell({LEFT: wall, RIGHT: opening}, 0.0)
+    firmware._passing = ((0, 1), EAST)
+    firmware._check_passed_walls(ended=True)
+    assert firmware.walls.wall((0, 1), NORTH) is closed
 
 
 def test_a_pass_closes_an_opening_only_on_a_majority_and_opens_a_wall_only_on_few():
