@@ -96,8 +96,8 @@ class Straight:
     by_heading: bool = False
     """Steered through the heading, the walls only ranging the lateral estimate (a
     speedrun straight long enough to run faster than the wall PID's gains are for:
-    :meth:`Steering.update`); else by the wall PID, the walls' slope fitting the
-    heading."""
+    :meth:`Steering.update`); else by the wall PID. Either way the walls' slope fits
+    the heading."""
     from_m: float = 0.0
     """How far past a cell centre it starts (half a cell from a cell boundary)."""
     ref: tuple[int, int] = (0, 0)
@@ -187,8 +187,7 @@ class Straight:
         encoders, ref = odo.encoders, self.ref
         diff = (encoders[1] - ref[1]) - (encoders[0] - ref[0])
         steer = m.steering.update(readings, dt, diff, speed * r, lambda: m.sensing.clear_of_posts(
-            travelled, self.next_sense_m, speed * r), travelled, fit_heading=not self.by_heading,
-            by_heading=self.by_heading)
+            travelled, self.next_sense_m, speed * r), travelled, by_heading=self.by_heading)
         return _pwm(base - steer), _pwm(base + steer)
 
 

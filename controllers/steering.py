@@ -115,8 +115,10 @@ class Steering:
         """The PWM difference for this period: ``diff`` is the right-minus-left count
         difference on this straight (``travelled`` metres along it so far),
         ``clear_of_posts()`` whether a side ranging may correct the odometry,
-        ``fit_heading`` whether the side walls' slope may correct the heading (at the
-        search's speed: a speedrun's stretch of wall has too few rangings to fit),
+        ``fit_heading`` whether the side walls' slope may correct the heading (a
+        speedrun straight's too: its heading is all that steers it, and out of a
+        staircase, whose steps are too short to fit, it was 5 degrees off, more than
+        the heading back to the line makes up: taiwan2013hef, contest world, seed 1),
         ``by_heading`` whether the walls steer through the heading (a speedrun's).
 
         The wall PID's output shrinks in proportion above the search speed: a heading
