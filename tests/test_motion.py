@@ -240,3 +240,18 @@ def test_a_back_off_held_by_a_wall_ends_in_its_time():
     layers.motion.run(BackOff(0.05, 37))
     layers.run_until_idle(seconds=BACK_OFF_MAX_S + 1)
     assert BACK_OFF_MAX_S < layers.mouse.t < BACK_OFF_MAX_S + 0.5
+
+
+def test_a_speedrun_straight_fits_its_heading_to_a_side_wall():
+    """The encoders' heading 3 degrees off (out of a staircase, whose steps are too short
+    to fit it): a speedrun straight, steered through that heading, along a wall on one
+    side only, has the wall's slope correct it: five cells on, the believed heading is
+    within a degree of the true one (not fitted, they were 2.9 degrees apart)."""
+    layers = Layers(open_maze(3, 6))
+    layers.odometry.theta += math.radians(3.0)
+    layers.motion.run(Straight(120, 1000.0, end_m=5 * CELL, search=False, by_heading=True))
+    layers.run_until_idle()
+    mouse, odo = layers.mouse, layers.odometry
+    believed_deg = math.degrees(odo.heading_error())  # anticlockwise of north, believed
+    true_deg = math.degrees(mouse.yaw - math.pi / 2)
+    assert abs(believed_deg - true_deg) < 1.0
