@@ -10,7 +10,10 @@ sine of the angle between them for every metre driven. :class:`WallHeading` fits
 that slope to the fresh rangings of each side over one cell's wall (between its
 posts: walls of neighbouring cells are built a millimetre or so apart), compares it
 with the heading error the encoders believed over the same stretch, and takes part
-of the difference out of the encoder heading.
+of the difference out of the encoder heading. The side sensors sit ahead of the
+wheels' axle: as the heading swings (settling out of a turn, a PID's correction),
+they swing across the corridor with it, which is not the mouse's drift; each ranging
+is taken back to the axle by the heading believed at it before the fit.
 """
 
 from __future__ import annotations
@@ -36,8 +39,10 @@ class WallHeading:
     """Per side, the fresh rangings of the wall beside the cell being driven through:
     (metres along the straight, reading in metres, believed heading error in rad)."""
 
-    def __init__(self, cell_m: float):
+    def __init__(self, cell_m: float, sensor_ahead_m: float):
         self.min_span_m = WALL_HEADING_MIN_SPAN_CELLS * cell_m
+        self.sensor_ahead_m = sensor_ahead_m
+        """How far ahead of the wheels' axle the side sensors sit (m)."""
         self._samples: dict[int, list[tuple[float, float, float]]] = {LEFT: [], RIGHT: []}
         self.corrections = 0
         """Times a wall's slope corrected the heading."""
@@ -54,7 +59,11 @@ class WallHeading:
         stretch of wall goes on or when it says nothing sure."""
         samples = self._samples[side]
         if reading_mm is not None:
-            samples.append((travelled_m, reading_mm / MM_PER_M, believed_error))
+            # turned anticlockwise by the error, the sensor stands that much further left
+            # than the axle: the left reading shorter, the right one longer
+            swing = self.sensor_ahead_m * math.sin(believed_error)
+            samples.append((travelled_m, reading_mm / MM_PER_M - SIDE_SIGN[side] * swing,
+                            believed_error))
             return 0.0
         if not samples:
             return 0.0

@@ -54,7 +54,7 @@ class Steering:
         self.reference_speed_mps = config.wall_pid_speed_mps * g.cell_m / CLASSIC_CELL_M
         """The speed the wall PID's gains are for, in this maze's cells."""
         self.max_steer_rad = math.radians(config.max_steer_deg)
-        self.wall_heading = WallHeading(g.cell_m)
+        self.wall_heading = WallHeading(g.cell_m, g.side_sensor_x_m)
         self.side_ranging_s = g.side_ranging_s
         self.side_rates = SideRates(g.side_ranging_s, sensing.side_centering_mm)
         self.posts = PostFixes(sensing, g.cell_m, g.side_ranging_s)
