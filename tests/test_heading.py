@@ -112,8 +112,12 @@ def test_a_new_straight_drops_the_stretch_under_way():
     assert heading.ranged(RIGHT, None, 0.2, 0.0) == 0.0 and heading.corrections == 0
 
 
+SWING_SPAN_M = 0.12
+"""The stretch of a classic cell's wall a swing is ranged over."""
+
+
 def swing_past(heading: WallHeading, from_rad: float, to_rad: float, rangings: int = 10,
-               span_m: float = 0.12, ahead_m: float = SENSOR_AHEAD_M) -> float:
+               span_m: float = SWING_SPAN_M, ahead_m: float = SENSOR_AHEAD_M) -> float:
     """A mouse whose heading swings evenly from ``from_rad`` to ``to_rad`` (anticlockwise
     of the left wall) while it ranges that wall over ``span_m``, the encoders believing
     the heading exactly: the axle drifts across by the integral of the sine of the
@@ -122,10 +126,10 @@ def swing_past(heading: WallHeading, from_rad: float, to_rad: float, rangings: i
     steps = 1000
     ds = span_m / steps
     lateral = 0.0  # the axle's drift to the left (m)
-    samples = {round(i * steps / (rangings - 1)): i for i in range(rangings)}
+    ranged_at = {round(i * steps / (rangings - 1)) for i in range(rangings)}
     for k in range(steps + 1):
         theta = from_rad + (to_rad - from_rad) * k / steps
-        if k in samples:
+        if k in ranged_at:
             reading = NOMINAL_MM - (lateral + ahead_m * math.sin(theta)) * 1000
             assert heading.ranged(LEFT, reading, k * ds, theta) == 0.0
         lateral += math.sin(theta) * ds
@@ -142,6 +146,6 @@ def test_a_heading_that_swings_along_the_wall_is_not_taken_for_drift():
     assert abs(swing_past(WallHeading(CELL_M, SENSOR_AHEAD_M), *swing)) < math.radians(0.02)
     # the same rangings fitted as if the sensor sat on the axle
     unmoved = swing_past(WallHeading(CELL_M, 0.0), *swing)
-    expected = WALL_HEADING_GAIN * SENSOR_AHEAD_M * (swing[1] - swing[0]) / 0.12
+    expected = WALL_HEADING_GAIN * SENSOR_AHEAD_M * (swing[1] - swing[0]) / SWING_SPAN_M
     assert unmoved == pytest.approx(expected, rel=0.1)  # anticlockwise, as the swing
     assert abs(unmoved) > math.radians(0.4)
