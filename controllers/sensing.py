@@ -89,11 +89,12 @@ class PassedCell:
     """The side votes of a cell entered, going on until the sensors near its far posts:
     a whole pass to check the walls decided on the way in (or known from before)."""
 
-    __slots__ = ("votes", "zone_t", "done")
+    __slots__ = ("votes", "zone_t", "crossed", "done")
 
-    def __init__(self, votes: dict, zone_t: float):
+    def __init__(self, votes: dict, zone_t: float, crossed: bool):
         self.votes = votes
         self.zone_t = zone_t
+        self.crossed = crossed
         self.done = False
 
 
@@ -104,6 +105,7 @@ class WallSensing:
     def __init__(self, config: FirmwareConfig):
         g = config.geometry
         self.cell_m = g.cell_m
+        self.side_ranging_s = g.side_ranging_s
         self.side_hold_s = g.side_ranging_s + TOF_HOLD_MARGIN_S
         """How long a side reading must last to be surely of a new ranging."""
         self._hold_s = {FRONT: g.front_ranging_s + TOF_HOLD_MARGIN_S,
@@ -153,6 +155,10 @@ class WallSensing:
         """Of the side walls of the cell ahead, since the side sensors entered it."""
         self._zone_t: float | None = None
         """When the side sensors entered the cell ahead (clear of its posts)."""
+        self._short_of_zone = False
+        self._zone_crossed = False
+        """Whether the side sensors were seen short of that, and so came clear of the
+        posts on this straight (not before it began, in a turn)."""
         self.front_seen: list[tuple[float, bool, int]] = []
         """Where along the straight each period's front reading put the wall ahead (m;
         infinite for a lost ranging), since the last sense point, whether the reading
@@ -172,6 +178,8 @@ class WallSensing:
         """Of each sensor, this period's reading as a vote: None while it is an opening
         not yet confirmed."""
         self._last_side: dict[int, int | None] = {LEFT: None, RIGHT: None}
+        self._side_ranged_t: dict[int, float] = {LEFT: -math.inf, RIGHT: -math.inf}
+        """When each side sensor's present reading was first seen."""
         self._side_was_open: dict[int, bool] = {LEFT: False, RIGHT: False}
         """Of each side sensor, its last reading, and whether that was of an opening
         (a wall further on, or out of range)."""
@@ -259,6 +267,7 @@ class WallSensing:
             return
         last = self._last_side[side]
         self._last_side[side] = reading
+        self._side_ranged_t[side] = t
         is_open = reading >= self.side_wall_mm
         wall = reading <= self.side_plausible_mm
         if wall:
@@ -304,14 +313,14 @@ class WallSensing:
         along = travelled + self.side_sensor_x_m - (next_sense_m - self.sense_offset_m)
         if along > clear:  # the side sensors are inside the cell ahead, off its posts
             if self._zone_t is None:
-                self._zone_t = t
-            if t - self._zone_t >= self.side_hold_s:  # a ranging taken in there
-                self._vote_sides(tof, self.side_votes)
+                self._zone_t, self._zone_crossed = t, self._short_of_zone
+            self._vote_sides(tof, self.side_votes, self._zone_t, self._zone_crossed, t)
+        else:
+            self._short_of_zone = True
         passed = self.passed
         if passed is not None and not passed.done:
             if along + self.cell_m < self.cell_m - clear:
-                if t - passed.zone_t >= self.side_hold_s:
-                    self._vote_sides(tof, passed.votes)
+                self._vote_sides(tof, passed.votes, passed.zone_t, passed.crossed, t)
             else:  # the sensors near its far posts: the pass is complete
                 passed.done = True
         front = tof.get("front")
@@ -341,14 +350,38 @@ class WallSensing:
                 clear = min(clear, (self.half_passage_mm + off_mm) / math.sin(right))
         return clear
 
-    def _vote_sides(self, tof: dict, votes: dict) -> None:
+    def _vote_sides(self, tof: dict, votes: dict, zone_t: float, crossed: bool,
+                    t: float) -> None:
+        """This period's side readings as votes for the walls of a cell whose side
+        sensors came clear of its posts at ``zone_t``: a ranging period and a control
+        period later (:attr:`side_hold_s`), a ranging has been taken in there.
+
+        If they came clear on this straight (``crossed``), a wall counts only from a
+        ranging whose whole window came after that: one first read a ranging period
+        and a control period after it, or whatever a side reads a ranging period later
+        than that (a ranging with the same reading has come in meanwhile). A wall
+        reading first read earlier is of a window begun nearer the post, whose edge
+        the cone took in: after a turn into a half-size cell the few periods before
+        its sense point are then all of it, and a wall is believed in an opening. An
+        opening's reading counts all the same (a post in the cone reads nearer, not
+        further), and so do the first rangings of a straight that begins with the
+        sensors well inside the cell (out of a turn in a classic cell): of the turn's
+        end, inside the cell already."""
+        held = t - zone_t
+        if held < self.side_hold_s:
+            return
+        every_ranging = not crossed or held >= self.side_hold_s + self.side_ranging_s
         for side, name in ((LEFT, "left"), (RIGHT, "right")):
             seen = self._seen_now[side]
-            if name in tof and seen is not None:
-                votes[side].add(seen)
-                suspect = self._suspect_votes[side]
-                if seen and suspect is not None:
-                    suspect.append(votes[side])
+            if name not in tof or seen is None:
+                continue
+            if seen and not (every_ranging
+                             or self._side_ranged_t[side] - zone_t >= self.side_hold_s):
+                continue
+            votes[side].add(seen)
+            suspect = self._suspect_votes[side]
+            if seen and suspect is not None:
+                suspect.append(votes[side])
 
     def cell_walls(self, readings: Readings, at_centre: bool,
                    sense_m: float | None = None) -> list[tuple[int, bool | None, int]]:
@@ -422,10 +455,11 @@ class WallSensing:
     def restart_votes(self, passing: bool = False) -> None:
         """Start the votes of the next cell: at a sense point (``passing``: the side
         votes of the cell entered go on as it is passed), or on a new straight."""
-        self.passed = (PassedCell(self.side_votes, self._zone_t)
+        self.passed = (PassedCell(self.side_votes, self._zone_t, self._zone_crossed)
                        if passing and self._zone_t is not None else None)
         self.side_votes = {LEFT: Votes(), RIGHT: Votes()}
         self._zone_t: float | None = None
+        self._short_of_zone = self._zone_crossed = False
         self.front_seen = []
 
     def trusted_front(self, readings: Readings) -> int | None:

@@ -1,6 +1,8 @@
 """Wall sensing: the ToF thresholds follow from the geometry, computed here by hand
 for the classic maze (180 mm cells, 12 mm walls, sensors 60 mm ahead and 28 mm aside)."""
 
+import math
+
 import pytest
 
 from controllers.config import FirmwareConfig
@@ -45,8 +47,9 @@ PERIOD_S = 0.002
 SPEED_MPS = 0.4
 SENSE_M = 0.5 * 0.180 + 0.14 * 0.180  # the first sense point of a straight from a centre
 # the side sensors (34 mm ahead of the axle) pass the boundary 90 mm on, are clear of the
-# posts 27 mm later, and their rangings count 27 ms after that, to the sense point
-SIDE_VOTES_FROM_S = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS + 0.027
+# posts 27 mm later, and the rangings first read 27 ms after that count, to the sense point
+SIDE_CLEAR_AT_S = (0.090 - 0.034 + 0.15 * 0.180) / SPEED_MPS
+SIDE_VOTES_FROM_S = SIDE_CLEAR_AT_S + 0.027
 
 
 def drive_in(s, side_mm, front_mm, until_m=SENSE_M):
@@ -89,7 +92,7 @@ def test_a_side_wall_ranged_once_between_two_openings_is_taken_back():
     classic opening is for the VL6180X). Its votes would be most of the cell's (8 of
     13 periods); the next ranging, of the opening again, takes them back and the cell
     is open. A wall that goes on after its first ranging keeps its votes."""
-    first = int(SIDE_VOTES_FROM_S / 0.025)  # the ranging the votes begin in
+    first = math.ceil(SIDE_VOTES_FROM_S / 0.025)  # the first ranging that votes
 
     def spike(t):
         return 30 if int(t / 0.025) == first else 255
@@ -125,6 +128,25 @@ def test_a_wall_that_loses_every_other_ranging_is_a_wall():
     assert walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)[LEFT] is True
 
 
+def test_a_straight_begun_inside_the_cell_counts_the_rangings_of_the_turn_before():
+    """Out of a turn in a classic cell the straight begins with the side sensors 39 mm
+    into the cell, past the posts: the ranging held then (read in the turn's end) is
+    of the cell already, and counts from a ranging period and a control period on,
+    as on a straight that crossed into the cell it would only a ranging period later."""
+    s = WallSensing(FirmwareConfig())
+    next_sense_m = 0.020  # the boundary 5.2 mm behind the axle: the sensors 39 mm past it
+    t = 0.0
+    while t < 0.050:
+        readings = Readings(t_ms=round(t * 1000), encoders=(0, 0),
+                            tof_mm={"front": 1000, "left": 56, "right": 56})
+        s.update(readings)
+        s.sample(readings, 0.0, next_sense_m, t)
+        t += PERIOD_S
+    # every period from the hold (27 ms) on, none of them waiting for a new ranging
+    held = sum(1 for k in range(25) if k * PERIOD_S >= 0.027)
+    assert held == 11 and s.side_votes[LEFT].periods == s.side_votes[LEFT].seen == held
+
+
 def test_an_opening_is_open_though_the_wall_before_it_is_still_held():
     s = WallSensing(FirmwareConfig())
     # a wall beside the cell behind, none beside the cell ahead: the part holds its last
@@ -133,6 +155,34 @@ def test_an_opening_is_open_though_the_wall_before_it_is_still_held():
     drive_in(s, lambda t: 56 if t < entered_at_s + 0.025 else 255, lambda t, x: 1000)
     got = walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)
     assert got[LEFT] is False and got[RIGHT] is False
+
+
+def test_a_side_ranging_begun_before_the_sensor_cleared_the_post_does_not_vote():
+    """The first ranging read after the side sensors came clear of the posts (the
+    reading read from k * 25 ms is of the window from (k - 1) * 25 ms) began 7.5 ms
+    before they did, its cone on the post's edge: a wall reading beside an opening. It
+    is no vote; the opening's rangings after it are the cell's only evidence, and it
+    is open. Counted from a ranging period and a control period after the sensors
+    came clear, it outvoted the opening at the sense point."""
+    edge = int(SIDE_CLEAR_AT_S / 0.025) + 1  # read from 225 ms, of the window from 200
+    assert (edge - 1) * 0.025 < SIDE_CLEAR_AT_S < edge * 0.025 < SIDE_VOTES_FROM_S
+
+    def post_edge(t):
+        return 70 if int(t / 0.025) <= edge else 255
+
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, post_edge, lambda t, x: 1000)
+    votes = s.side_votes[LEFT]
+    assert votes.seen == 0 and votes.periods >= 4
+    assert walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)[LEFT] is False
+    # a wall whose rangings all read the same (none seen to change) still votes from a
+    # ranging period on: a ranging of it came in meanwhile
+    s = WallSensing(FirmwareConfig())
+    drive_in(s, lambda t: 56, lambda t, x: 1000)
+    steady = s.side_votes[LEFT].periods
+    assert steady == pytest.approx((SENSE_M / SPEED_MPS - SIDE_VOTES_FROM_S - 0.025) / PERIOD_S,
+                                   abs=1)
+    assert walls(s, reading(front=1000, left=56, right=56), False, SENSE_M)[LEFT] is True
 
 
 def test_a_front_wall_is_voted_from_where_the_readings_put_it():
