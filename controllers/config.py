@@ -141,7 +141,8 @@ first periods may still see the post or the wall of the cell before (the cone's 
 the ranging's latency, a heading a few degrees off), while a lost ranging gives no
 votes at all (an opening is confirmed only once it outlasts a ranging period). It
 opens a side believed closed, as on the way in, below SIDE_WALL_SHARE; in between it
-changes nothing."""
+changes nothing. A side believed open on next to no evidence (fewer periods than
+WEAK_OPENING_PERIODS) it closes at SIDE_WALL_SHARE, as the way in would have."""
 FRONT_WALL_PLAUSIBLE_CELLS = 0.25
 """A front reading of the far wall of the cell entered puts it at most this far (in
 cells) beyond where that wall should be (the odometry, the wall's build, the part's

@@ -530,10 +530,13 @@ class MouseFirmware:
             direction = (heading + side) % 4
             key = wall_key(cell, direction)
             # believed on little, or on a spurious ranging's votes
-            weak = key in self._doubtful or key in self._weak_openings or votes.retracted
+            weak_opening = key in self._weak_openings
+            weak = key in self._doubtful or weak_opening or votes.retracted
             self._weak_openings.discard(key)
             needed = WEAK_WALL_CHECK_PERIODS if weak else CHECK_MIN_PERIODS
-            if votes.periods < needed or seen and not votes.decide(PASS_WALL_SHARE):
+            # an opening believed on next to nothing closes as the way in closes one
+            closing_share = SIDE_WALL_SHARE if weak_opening else PASS_WALL_SHARE
+            if votes.periods < needed or seen and not votes.decide(closing_share):
                 continue
             self._doubtful.pop(key, None)  # a long look: no doubt
             if self.walls.wall(cell, direction) is not seen:

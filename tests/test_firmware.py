@@ -486,7 +486,7 @@ def _short_pass(firmware, cell, heading, wall_votes: int, periods: int, retracte
         left.add(i < wall_votes)
         right.add(False)
     left.retracted = retracted
-    firmware.sensing.passed = PassedCell({LEFT: left, RIGHT: right}, 0.0)
+    firmware.sensing.passed = PassedCell({LEFT: left, RIGHT: right}, 0.0, crossed=True)
     firmware._passing = (cell, heading)
     firmware._check_passed_walls(ended=True)
 
@@ -505,6 +505,16 @@ def test_a_side_decided_on_little_gives_way_to_a_short_pass():
             firmware._weak_openings.add(wall_key(cell, west))
         _short_pass(firmware, cell, north, wall_votes=8, periods=8)
         assert firmware.walls.wall(cell, west) is weak
+    # two lost rangings of a wall in a row, where the straight's only wall ranging was
+    # before the posts were clear: open on no votes, and the turn's pass sees the wall
+    # on 9 of 20 periods (gen16-019, contest world, seed 1). That closes an opening
+    # believed on nothing, as it would on the way in (SIDE_WALL_SHARE), not a firm one
+    for wall_votes, closed in ((9, True), (4, False)):
+        firmware = firmware_for(maze)
+        firmware.walls.set_wall(cell, west, False)
+        firmware._weak_openings.add(wall_key(cell, west))
+        _short_pass(firmware, cell, north, wall_votes=wall_votes, periods=20)
+        assert firmware.walls.wall(cell, west) is closed, wall_votes
     # a wall decided on votes a spurious ranging made, taken back since: the same
     firmware = firmware_for(maze)
     firmware.walls.set_wall(cell, west, True)
@@ -594,7 +604,7 @@ def test_a_side_opening_seen_for_less_than_a_ranging_gives_way_to_a_short_pass(
     for period in range(24):
         wall.add(period % 6 != 0)  # 20 of 24: the wall, and a lost ranging's periods
         opening.add(False)
-    firmware.sensing.passed = PassedCell({LEFT: wall, RIGHT: opening}, 0.0)
+    firmware.sensing.passed = PassedCell({LEFT: wall, RIGHT: opening}, 0.0, crossed=True)
     firmware._passing = ((0, 1), EAST)
     firmware._check_passed_walls(ended=True)
     assert firmware.walls.wall((0, 1), NORTH) is closed
