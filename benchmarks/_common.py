@@ -3,6 +3,7 @@ keeping a long benchmark's missions as they finish."""
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import os
@@ -17,6 +18,13 @@ BENCHMARKS = ROOT / "BENCHMARKS.md"
 SHARED = ROOT.parent / "shared" / "mazes"
 OUT = ROOT / "out"
 HEADER = "# Benchmarks\n\nEach section is written by the script it names; rerun it to refresh.\n"
+
+
+def no_options(doc: str | None) -> None:
+    """The command line of a benchmark that takes no options: ``--help`` prints what it
+    measures and stops, before it runs or writes anything; anything else is an error."""
+    argparse.ArgumentParser(description=doc,
+                            formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
 
 
 def machine() -> str:

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import SHARED, generated, machine, solvable, write_section  # noqa: E402
+from _common import SHARED, generated, machine, no_options, solvable, write_section  # noqa: E402
 
 from controllers.strategies import STRATEGIES  # noqa: E402
 from mousesim import maze as mazes  # noqa: E402
@@ -55,6 +55,7 @@ def row(label: str, strategy: str, results: list) -> str:
 
 
 def main() -> None:
+    no_options(__doc__)
     kinds = {"classic (solvable)": solvable(sorted((SHARED / "classic").glob("*.txt"))),
              "half-size (solvable)": solvable(sorted((SHARED / "halfsize").glob("*.txt"))),
              "generated 16x16": generated(50)}

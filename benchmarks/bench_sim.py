@@ -14,7 +14,7 @@ from pathlib import Path
 import mujoco
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, median_time, write_section  # noqa: E402
+from _common import machine, median_time, no_options, write_section  # noqa: E402
 
 from controllers.hal import Command  # noqa: E402
 from mousesim import mazegen, world  # noqa: E402
@@ -25,6 +25,7 @@ PERIODS = 2000  # control periods per repeat (4 s simulated)
 
 
 def main() -> None:
+    no_options(__doc__)
     maze16 = mazegen.generate(1, 16)
     maze32 = mazegen.generate(1, 32)
     build16 = median_time(lambda: world.build(maze16), 21)

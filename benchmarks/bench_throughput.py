@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, median_time, write_section  # noqa: E402
+from _common import machine, median_time, no_options, write_section  # noqa: E402
 
 from controllers.wallmap import WallMap  # noqa: E402
 from mousesim import batch, mazegen, world  # noqa: E402
@@ -81,6 +81,7 @@ def world_cost(maze, repeats: int = 3) -> tuple[float, float]:
 
 
 def main() -> None:
+    no_options(__doc__)
     maze16 = mazes.load(SHARED / "classic" / "AAMC15Maze.txt")
     maze32 = mazes.load(SHARED / "halfsize" / "japan2019hef.txt")
     cost = {16: world_cost(maze16), 32: world_cost(maze32)}
