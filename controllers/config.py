@@ -89,6 +89,15 @@ leaves room for about one ranging before it and a turn just before it for none; 
 contest world, seed 2: a lost ranging there, an opening believed, and the pass's 8
 periods of wall left unheard), or one decided on votes of which some were a spurious
 short ranging's, taken back since."""
+BLIND_OPENING_CHECK_PERIODS = 1
+"""A side opening believed on no votes at all gives way to a pass of this many control
+periods: every vote is of a ranging taken wholly inside the cell, and one such ranging
+of a wall outweighs a guess. A half-size cell leaves room before its sense point for
+about one ranging clear of the posts; when that one is lost (out of range, as an
+opening reads) the side is guessed open, and a turn there may leave the pass a single
+wall ranging of two periods (japan2010hef, contest world, seed 3). A spurious short
+ranging (crosstalk, 0.2% of rangings in the contest world) is far rarer than a lost
+one."""
 WEAK_OPENING_PERIODS = 13
 """An opening decided on the way in from fewer control periods of votes than this (a
 side ranging period, 25 ms, at the 2 ms control period) is weak as one from none is: a

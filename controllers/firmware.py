@@ -33,6 +33,7 @@ from .config import (
     ALONG_RESYNC_RANGINGS,
     BACK_OFF_MIN_CELLS,
     BACK_OFF_PWM_ABOVE_MIN,
+    BLIND_OPENING_CHECK_PERIODS,
     CHECK_MIN_PERIODS,
     DOUBTFUL_PERIODS,
     FIRST_PERIOD_S,
@@ -133,9 +134,10 @@ class MouseFirmware:
         """Directions out of the cell just entered that are open on no votes (seen at
         the sense point only, or not yet): the mouse stops and turns in place there
         rather than turning smoothly into what may be a wall."""
-        self._weak_openings: set[tuple[int, int, int]] = set()
-        """Side openings believed on no votes, until the pass of their cell has its say
-        (as doubtful walls, they give way to a short one)."""
+        self._weak_openings: dict[tuple[int, int, int], int] = {}
+        """Side openings believed on few votes, and on how many control periods of them,
+        until the pass of their cell has its say (as doubtful walls, they give way to a
+        short one)."""
         self._turning_into: tuple[Straight, int, int] | None = None
         """A smooth turn decided at the sense point and not yet begun: (the straight
         that turns, quarter turns clockwise, the side sensor of that side)."""
@@ -530,10 +532,13 @@ class MouseFirmware:
             direction = (heading + side) % 4
             key = wall_key(cell, direction)
             # believed on little, or on a spurious ranging's votes
-            weak_opening = key in self._weak_openings
+            opening_periods = self._weak_openings.pop(key, None)
+            weak_opening = opening_periods is not None
             weak = key in self._doubtful or weak_opening or votes.retracted
-            self._weak_openings.discard(key)
-            needed = WEAK_WALL_CHECK_PERIODS if weak else CHECK_MIN_PERIODS
+            if opening_periods == 0:
+                needed = BLIND_OPENING_CHECK_PERIODS
+            else:
+                needed = WEAK_WALL_CHECK_PERIODS if weak else CHECK_MIN_PERIODS
             # an opening believed on next to nothing closes as the way in closes one
             closing_share = SIDE_WALL_SHARE if weak_opening else PASS_WALL_SHARE
             if votes.periods < needed or seen and not votes.decide(closing_share):
@@ -599,7 +604,7 @@ class MouseFirmware:
                 if not (present or periods or at_centre):
                     self._unsure_openings.add(direction)
                 if not (present or at_centre) and periods < WEAK_OPENING_PERIODS and turn != FRONT:
-                    self._weak_openings.add(key)
+                    self._weak_openings[key] = periods
         if not at_centre:  # it came in from behind
             self.walls.set_wall(cell, (heading + 2) % 4, False)
         self.walls.visit(cell)

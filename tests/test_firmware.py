@@ -502,19 +502,28 @@ def test_a_side_decided_on_little_gives_way_to_a_short_pass():
         firmware = firmware_for(maze)
         firmware.walls.set_wall(cell, west, False)
         if weak:
-            firmware._weak_openings.add(wall_key(cell, west))
+            firmware._weak_openings[wall_key(cell, west)] = 0
         _short_pass(firmware, cell, north, wall_votes=8, periods=8)
         assert firmware.walls.wall(cell, west) is weak
     # two lost rangings of a wall in a row, where the straight's only wall ranging was
-    # before the posts were clear: open on no votes, and the turn's pass sees the wall
-    # on 9 of 20 periods (gen16-019, contest world, seed 1). That closes an opening
-    # believed on nothing, as it would on the way in (SIDE_WALL_SHARE), not a firm one
+    # before the posts were clear: open on next to no votes, and the turn's pass sees
+    # the wall on 9 of 20 periods (gen16-019, contest world, seed 1). That closes an
+    # opening believed on so little, as it would on the way in (SIDE_WALL_SHARE)
     for wall_votes, closed in ((9, True), (4, False)):
         firmware = firmware_for(maze)
         firmware.walls.set_wall(cell, west, False)
-        firmware._weak_openings.add(wall_key(cell, west))
+        firmware._weak_openings[wall_key(cell, west)] = 1
         _short_pass(firmware, cell, north, wall_votes=wall_votes, periods=20)
         assert firmware.walls.wall(cell, west) is closed, wall_votes
+    # the one ranging clear of the posts before the sense point lost, the side guessed
+    # open on none, and a turn leaves the pass one wall ranging of 2 periods (japan2010hef,
+    # contest world, seed 3): that closes a guess, not an opening seen on 3 periods
+    for entry_periods, closed in ((0, True), (3, False)):
+        firmware = firmware_for(maze)
+        firmware.walls.set_wall(cell, west, False)
+        firmware._weak_openings[wall_key(cell, west)] = entry_periods
+        _short_pass(firmware, cell, north, wall_votes=2, periods=2)
+        assert firmware.walls.wall(cell, west) is closed, entry_periods
     # a wall decided on votes a spurious ranging made, taken back since: the same
     firmware = firmware_for(maze)
     firmware.walls.set_wall(cell, west, True)
