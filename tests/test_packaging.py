@@ -6,6 +6,8 @@ import zipfile
 
 from conftest import ROOT
 
+PACKAGES = ("mousesim", "controllers", "viz", "models")
+
 
 def test_wheel_holds_packages_and_models(tmp_path):
     result = subprocess.run(
@@ -14,9 +16,12 @@ def test_wheel_holds_packages_and_models(tmp_path):
     assert result.returncode == 0, result.stderr
     (wheel,) = tmp_path.glob("mousesim-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for required in ("mousesim/cli.py", "mousesim/sim.py", "controllers/firmware.py",
-                     "viz/recorder.py", "models/mouse.xml", "models/scene.xml",
-                     "models/README.md", "models/__init__.py", "mousesim/mazes/AAMC15Maze.txt",
-                     "mousesim/mazes/README.md"):
+    # every module of every package, subpackages (mousesim.mms) included
+    modules = {path.relative_to(ROOT).as_posix() for package in PACKAGES
+               for path in (ROOT / package).rglob("*.py") if "__pycache__" not in path.parts}
+    assert "mousesim/mms/session.py" in modules
+    for required in sorted(modules) + ["models/mouse.xml", "models/scene.xml",
+                                       "models/README.md", "mousesim/mazes/AAMC15Maze.txt",
+                                       "mousesim/mazes/README.md"]:
         assert required in names, required
     assert not any(n.startswith("tests/") for n in names)
