@@ -158,7 +158,9 @@ class WallSensing:
         self._short_of_zone = False
         self._zone_crossed = False
         """Whether the side sensors were seen short of that, and so came clear of the
-        posts on this straight (not before it began, in a turn)."""
+        posts on this straight (not before it began, in a turn). Kept as it was when
+        they came clear: the clearance grows with the heading error, so the sensors
+        may fall short of it again later in the cell."""
         self.front_seen: list[tuple[float, bool, int]] = []
         """Where along the straight each period's front reading put the wall ahead (m;
         infinite for a lost ranging), since the last sense point, whether the reading
