@@ -536,6 +536,11 @@ class MouseFirmware:
             weak_opening = opening_periods is not None
             weak = key in self._doubtful or weak_opening or votes.retracted
             if opening_periods == 0:
+                if not votes.periods:
+                    # guessed on the way in and not seen in the pass either: unknown, so
+                    # that the search and the proof look at it again
+                    self.walls.set_wall(cell, direction, None)
+                    continue
                 needed = BLIND_OPENING_CHECK_PERIODS
             else:
                 needed = WEAK_WALL_CHECK_PERIODS if weak else CHECK_MIN_PERIODS

@@ -535,6 +535,27 @@ def test_a_side_decided_on_little_gives_way_to_a_short_pass():
     assert firmware.walls.wall(cell, west) is True
 
 
+def test_a_side_guessed_open_and_not_seen_in_its_pass_is_unknown_again():
+    """The one ranging before the sense point lost, the side guessed open on no votes,
+    and a turn begun right there leaves the pass no period of it either (japan2011hes,
+    contest world, seed 5: a wall guessed open, never looked at again, and the speedrun
+    raced into it). Nothing was seen: the side is unknown again, so that the cell is
+    looked at on a revisit and the speedrun's path (through walls seen open) avoids it
+    until then. An opening seen on the way in stays open."""
+    maze = mazegen.generate(7, 6, 6)
+    cell, north, west = (1, 3), 0, 3
+    for entry_periods, after in ((0, None), (3, False)):
+        firmware = firmware_for(maze)
+        for direction in range(4):  # every side known, the west one guessed open
+            firmware.walls.set_wall(cell, direction, direction != west)
+        firmware.walls.visit(cell)
+        firmware._weak_openings[wall_key(cell, west)] = entry_periods
+        _short_pass(firmware, cell, north, wall_votes=0, periods=0)
+        assert firmware.walls.wall(cell, west) is after, entry_periods
+        assert firmware.walls.known(cell) is (after is not None)
+        assert wall_key(cell, west) not in firmware._weak_openings
+
+
 def test_a_wall_ahead_believed_on_one_ranging_is_opened_by_one_that_sees_past_it():
     """A crosstalk return among lost front rangings: a wall ahead believed on one
     ranging's word (doubtful) at every sense point where there is none. The next fresh
