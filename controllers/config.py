@@ -39,9 +39,9 @@ FRONT_MARK_RANGINGS = 3
 many of the straight's last trusted front rangings: one ranging's noise (4 mm at 130 mm
 with twice the datasheet's) or a crosstalk ranging does not place it alone."""
 FRONT_MARK_SPAN_CELLS = 0.3
-"""Of those, only the rangings taken within this (in cells) of the last one: three in
-a row span a fifth of a half-size cell at the search speed, and one taken further back
-(a crosstalk ranging a cell before) is not of the wall the last one sees."""
+"""Of those, only the rangings taken within this (in cells) of where the mouse is: three
+in a row span a fifth of a half-size cell at the search speed, and one taken further back
+(a crosstalk ranging a cell before) is not of the wall now ahead."""
 CENTRED_CELLS = 0.02
 """Between two walls and within this (in cells) of the centre line, the mouse is taken
 to face the corridor on average, and the encoder heading is nudged towards it."""

@@ -259,7 +259,7 @@ class MouseFirmware:
         # the search's straights, and the speedrun's staircase steps, driven as the search's
         if ((self.state == DRIVE or not straight.by_heading)
                 and (straight.stop_m is not None or straight.turn_m is not None)):
-            self._front_correction(straight)
+            self._front_correction(straight, travelled)
         if self.phase != RACE:
             if straight is not self._sampled_straight:  # votes are along one straight
                 self._sampled_straight = straight
@@ -553,7 +553,7 @@ class MouseFirmware:
                 self.walls.set_wall(cell, direction, seen)
                 self.walls_corrected += 1
 
-    def _front_correction(self, straight: Straight) -> None:
+    def _front_correction(self, straight: Straight, travelled: float) -> None:
         """Stopping, or turning, before a known front wall: trust the front ToF while it
         is in range.
 
@@ -562,8 +562,12 @@ class MouseFirmware:
         so that a ranging from just before the wall became known (a half-size cell
         leaves little room after the sense point) still counts. The end is placed at
         the median of the last FRONT_MARK_RANGINGS marks, of rangings taken within
-        FRONT_MARK_SPAN_CELLS of the last: one ranging's noise, or a crosstalk ranging,
-        does not move it alone, and one taken a cell before does not move it at all.
+        FRONT_MARK_SPAN_CELLS of where the mouse now is (``travelled`` along the
+        straight): one ranging's noise, or a crosstalk ranging, does not move it alone,
+        and one taken a cell before does not move it at all, even when it is the last
+        trusted one (japan2010hes, contest world, seed 9: a crosstalk ranging three cells
+        before a dead end, the only front ranging trusted since, placed the stop 0.24 m
+        behind the mouse, which drove back along the straight and was lost).
 
         A ranging taken where the stop as placed puts the wall nearer than the part's
         reliable range does not move the stop on: there the part reads long as often
@@ -572,10 +576,12 @@ class MouseFirmware:
         odo, sensing = self.odometry, self.sensing
         if not straight.front_rangings or self.walls.wall(odo.cell, odo.heading) is not True:
             return
-        last_m = straight.front_rangings[-1][1]
         span_m = FRONT_MARK_SPAN_CELLS * self.config.geometry.cell_m
         recent = [(front, ranged_m) for front, ranged_m
-                  in straight.front_rangings[-FRONT_MARK_RANGINGS:] if last_m - ranged_m <= span_m]
+                  in straight.front_rangings[-FRONT_MARK_RANGINGS:]
+                  if travelled - ranged_m <= span_m]
+        if not recent:
+            return
         end_m = statistics.median(ranged_m + (front - sensing.front_at_centre_mm) / MM_PER_M
                                   for front, ranged_m in recent)
         stop_m, ranged_m = straight.stop_m, recent[-1][1]

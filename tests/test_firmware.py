@@ -1128,11 +1128,38 @@ def test_a_front_ranging_taken_a_cell_before_does_not_place_the_stop():
     front_at_centre_mm = firmware.sensing.front_at_centre_mm
     straight.stop_m = 0.5
     straight.front_rangings = [(50, 0.02), (100, 0.30)]  # crosstalk, then the wall
-    firmware._front_correction(straight)
+    firmware._front_correction(straight, travelled=0.305)
     assert straight.stop_m == pytest.approx(0.30 + (100 - front_at_centre_mm) / 1000)
     straight.front_rangings.append((90, 0.31))  # the next: the median of the two
-    firmware._front_correction(straight)
+    firmware._front_correction(straight, travelled=0.315)
     assert straight.stop_m == pytest.approx(0.305 + (95 - front_at_centre_mm) / 1000)
+
+
+def test_a_front_ranging_taken_cells_before_does_not_place_the_stop_even_alone():
+    """A crosstalk ranging early in a straight is the only front ranging trusted when
+    the wall ahead becomes known, three cells on (the wall beyond plausible range until
+    then, the rangings since lost or untrusted): it is not of that wall, and the stop
+    stays where the encoders put it. Its mark put the stop 0.24 m behind a half-size
+    mouse, which drove back along the straight and was lost (japan2010hes, contest
+    world, seed 9). A ranging taken since, within FRONT_MARK_SPAN_CELLS of the mouse,
+    places it."""
+    from mousesim.maze import NORTH
+
+    maze = Maze.from_cell_walls(1, 4, lambda c, d: d != NORTH or c[1] == 3,
+                                start=(0, 0), goals=((0, 3),))
+    firmware = firmware_for(maze)
+    firmware.loop(Readings(t_ms=0, tof_mm={"front": 8190, "left": 56, "right": 56},
+                           encoders=(0, 0)))
+    firmware.walls.set_wall(firmware.odometry.cell, firmware.odometry.heading, True)
+    straight = firmware.motion.current
+    front_at_centre_mm = firmware.sensing.front_at_centre_mm
+    straight.stop_m = 0.5
+    straight.front_rangings = [(56, 0.047)]
+    firmware._front_correction(straight, travelled=0.32)
+    assert straight.stop_m == 0.5
+    straight.front_rangings.append((200, 0.31))
+    firmware._front_correction(straight, travelled=0.32)
+    assert straight.stop_m == pytest.approx(0.31 + (200 - front_at_centre_mm) / 1000)
 
 
 def test_the_front_ranging_of_a_known_wall_ahead_takes_an_along_error_out():
