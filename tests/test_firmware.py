@@ -1108,6 +1108,23 @@ def test_a_long_front_reading_at_the_stop_does_not_drive_the_mouse_on():
         assert furthest < centre_y + 0.010, (long_mm, furthest - centre_y)
 
 
+def _straight_before_a_known_wall(cells: int):
+    """A corridor of ``cells`` northwards, the mouse on its first straight with the wall
+    ahead believed and the straight's stop at 0.5 m: (firmware, straight)."""
+    from mousesim.maze import NORTH
+
+    maze = Maze.from_cell_walls(1, cells, lambda c, d: d != NORTH or c[1] == cells - 1,
+                                start=(0, 0), goals=((0, cells - 1),))
+    firmware = firmware_for(maze)
+    firmware.loop(Readings(t_ms=0, tof_mm={"front": 8190, "left": 56, "right": 56},
+                           encoders=(0, 0)))
+    firmware.walls.set_wall(firmware.odometry.cell, firmware.odometry.heading, True)
+    straight = firmware.motion.current
+    assert isinstance(straight, Straight)
+    straight.stop_m = 0.5
+    return firmware, straight
+
+
 def test_a_front_ranging_taken_a_cell_before_does_not_place_the_stop():
     """A crosstalk ranging in the trusted window early in a straight, then the first
     ranging of the wall ahead once it is known (a half-size cell leaves room for one or
@@ -1115,18 +1132,8 @@ def test_a_front_ranging_taken_a_cell_before_does_not_place_the_stop():
     at its reading's distance on. In a median with the early one, the stop was put 66
     mm behind a half-size mouse, which drove back into the last cell, and its map slid
     a cell (japan2024hef, contest world, seed 3: 402 wrong walls, NO PATH)."""
-    from mousesim.maze import NORTH
-
-    maze = Maze.from_cell_walls(1, 3, lambda c, d: d != NORTH or c[1] == 2,
-                                start=(0, 0), goals=((0, 2),))
-    firmware = firmware_for(maze)
-    firmware.loop(Readings(t_ms=0, tof_mm={"front": 8190, "left": 56, "right": 56},
-                           encoders=(0, 0)))
-    firmware.walls.set_wall(firmware.odometry.cell, firmware.odometry.heading, True)
-    straight = firmware.motion.current
-    assert isinstance(straight, Straight)
+    firmware, straight = _straight_before_a_known_wall(cells=3)
     front_at_centre_mm = firmware.sensing.front_at_centre_mm
-    straight.stop_m = 0.5
     straight.front_rangings = [(50, 0.02), (100, 0.30)]  # crosstalk, then the wall
     firmware._front_correction(straight, travelled=0.305)
     assert straight.stop_m == pytest.approx(0.30 + (100 - front_at_centre_mm) / 1000)
@@ -1143,17 +1150,8 @@ def test_a_front_ranging_taken_cells_before_does_not_place_the_stop_even_alone()
     mouse, which drove back along the straight and was lost (japan2010hes, contest
     world, seed 9). A ranging taken since, within FRONT_MARK_SPAN_CELLS of the mouse,
     places it."""
-    from mousesim.maze import NORTH
-
-    maze = Maze.from_cell_walls(1, 4, lambda c, d: d != NORTH or c[1] == 3,
-                                start=(0, 0), goals=((0, 3),))
-    firmware = firmware_for(maze)
-    firmware.loop(Readings(t_ms=0, tof_mm={"front": 8190, "left": 56, "right": 56},
-                           encoders=(0, 0)))
-    firmware.walls.set_wall(firmware.odometry.cell, firmware.odometry.heading, True)
-    straight = firmware.motion.current
+    firmware, straight = _straight_before_a_known_wall(cells=4)
     front_at_centre_mm = firmware.sensing.front_at_centre_mm
-    straight.stop_m = 0.5
     straight.front_rangings = [(56, 0.047)]
     firmware._front_correction(straight, travelled=0.32)
     assert straight.stop_m == 0.5
