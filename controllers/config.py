@@ -74,9 +74,16 @@ has lasted that and this much more (a control period, in which the ranging shows
 out-of-range reading is then an opening, not one lost ranging, and a side reading
 counts for a cell once that long after the sensor entered it."""
 LOST_RANGING_AGREE_MM = 10
-"""Two side rangings of a wall this close, with one out-of-range ranging between them,
-are of one wall: the ranging between was lost (a grazing beam loses every other one),
-not of an opening."""
+"""Two side rangings of a wall this close, with up to LOST_RUN_RANGINGS out-of-range
+rangings between them, are of one wall: the rangings between were lost (a grazing beam
+loses every other one, a dim wall or a post's edge in the cone a few in a row), not of
+an opening."""
+LOST_RUN_RANGINGS = 3
+"""The most side rangings in a row that may be lost of a wall that goes on. Three are
+75 ms of the VL6180X's rangings: at the search's speeds (0.4 to 0.65 m/s) 30 to 49 mm
+of travel, less than a side opening shows (a classic one 168 mm between its posts, a
+half-size one 78 mm), so an opening that short between two rangings of one wall is
+none."""
 CHECK_MIN_PERIODS = 25
 """Control periods of a whole pass needed before it may correct a side wall."""
 WEAK_WALL_CHECK_PERIODS = 5

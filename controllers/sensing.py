@@ -43,6 +43,7 @@ from .config import (
     FRONT_WINDOW_MARGIN_MM,
     LATERAL_LIMIT_CELLS,
     LOST_RANGING_AGREE_MM,
+    LOST_RUN_RANGINGS,
     MM_PER_M,
     NO_READING_MM,
     POST_CLEARANCE_CELLS,
@@ -80,6 +81,10 @@ class Votes:
         self.periods -= 1
         self.retracted += 1
 
+    def retract_opening(self) -> None:
+        """Take back one period's vote for an opening (a lost ranging's, of a wall)."""
+        self.periods -= 1
+
     def decide(self, share: float) -> bool | None:
         """A wall if it was seen at least ``share`` of the time; None with no periods."""
         return self.seen >= share * self.periods if self.periods else None
@@ -110,6 +115,8 @@ class WallSensing:
         """How long a side reading must last to be surely of a new ranging."""
         self._hold_s = {FRONT: g.front_ranging_s + TOF_HOLD_MARGIN_S,
                         LEFT: self.side_hold_s, RIGHT: self.side_hold_s}
+        self.lost_run_s = LOST_RUN_RANGINGS * g.side_ranging_s + TOF_HOLD_MARGIN_S
+        """The longest a side reads out of range for rangings lost of a wall."""
         self.sense_offset_m = config.sense_offset_cells * g.cell_m
         """How far past a cell boundary the walls of the new cell are read."""
         cell_mm = g.cell_m * MM_PER_M
@@ -202,6 +209,10 @@ class WallSensing:
         self._open_t: dict[int, float] = {LEFT: 0.0, RIGHT: 0.0}
         """Of each side sensor, the wall reading before its present opening (None: it
         was none, or itself suspect) and when that opening began."""
+        self._lost_votes: dict[int, list[Votes]] = {LEFT: [], RIGHT: []}
+        """The opening votes of each side's present reading, while it is out of range:
+        taken back if the ranging after it agrees with the wall before (they were a
+        wall's lost rangings)."""
 
     def square(self, readings: Readings) -> Readings:
         """The readings with each side ranging of a beam that looks ahead as the
@@ -256,17 +267,18 @@ class WallSensing:
         suspect until the next one; an opening after a suspect wall takes its votes
         back. Out of range counts as an opening here (a classic maze's is out of the
         VL6180X's range), but a wall ranging that agrees (within
-        LOST_RANGING_AGREE_MM) with an established wall's (not itself suspect) before a
-        single out-of-range ranging may be of a wall that loses every other ranging
-        (a beam at a grazing angle): its votes are taken back only once the opening
-        after it has lasted longer than a lost ranging would, not when a lost ranging
-        follows it."""
+        LOST_RANGING_AGREE_MM) with an established wall's (not itself suspect) before
+        at most LOST_RUN_RANGINGS out-of-range rangings is of a wall that lost them (a
+        beam at a grazing angle, a dim wall): the votes they gave the opening are taken
+        back, and its own only once an opening after it has lasted longer than lost
+        rangings would, not when a lost ranging follows it."""
         pending = self._pending_votes[side]
-        if pending is not None and t - pending[1] > self.side_hold_s:
+        if pending is not None and t - pending[1] > self.lost_run_s:
             self._retract(pending[0])  # the opening went on: it was crosstalk
             self._pending_votes[side] = None
         if reading is None or reading == self._last_side[side]:
             return
+        lost_votes, self._lost_votes[side] = self._lost_votes[side], []
         last = self._last_side[side]
         self._last_side[side] = reading
         self._side_ranged_t[side] = t
@@ -286,7 +298,10 @@ class WallSensing:
         if wall and self._side_was_open[side] and last in NO_RANGING_MM:
             before = self._before_open[side]
             agrees = (before is not None and abs(reading - before) <= LOST_RANGING_AGREE_MM
-                      and t - self._open_t[side] <= 2 * self.side_hold_s)
+                      and t - self._open_t[side] <= self.lost_run_s)
+            if agrees:  # the rangings between were lost: they saw no opening
+                for votes in lost_votes:
+                    votes.retract_opening()
         self._suspect_votes[side] = [] if wall and self._side_was_open[side] else None
         self._suspect_agrees[side] = agrees
         if is_open and not self._side_was_open[side]:
@@ -381,6 +396,8 @@ class WallSensing:
                              or self._side_ranged_t[side] - zone_t >= self.side_hold_s):
                 continue
             votes[side].add(seen)
+            if not seen and tof[name] in NO_RANGING_MM:
+                self._lost_votes[side].append(votes[side])
             suspect = self._suspect_votes[side]
             if seen and suspect is not None:
                 suspect.append(votes[side])

@@ -128,6 +128,29 @@ def test_a_wall_that_loses_every_other_ranging_is_a_wall():
     assert walls(s, reading(front=1000, left=255, right=255), False, SENSE_M)[LEFT] is True
 
 
+def test_a_few_lost_rangings_in_a_row_between_two_of_one_wall_are_no_opening():
+    """A dim wall, or a post's edge in the cone, loses a few rangings in a row: out of
+    range for up to LOST_RUN_RANGINGS (75 ms: 30 mm at the search speed, less than an
+    opening shows). The wall ranging after them agrees with the one before: the votes
+    they gave an opening are taken back (zigzag, contest world, seed 0: 23 periods of
+    three lost rangings outvoted a wall's 6 in a pass cut short by a turn, and the
+    speedrun drove into it). A run one ranging longer keeps its votes."""
+    first = math.ceil(SIDE_VOTES_FROM_S / 0.025)  # the first ranging that votes
+    for lost, bridged in ((3, True), (4, False)):
+        s = WallSensing(FirmwareConfig())
+        drive_in(s, ranging(0.025, set(range(first, first + lost))), lambda t, x: 1000,
+                 until_m=SENSE_M + 0.06)
+        votes = s.side_votes[LEFT]
+        assert votes.periods >= 20 and votes.retracted == 0, lost
+        # the lost rangings' periods after the first (a ranging held and a control period)
+        opening_periods = (lost - 1) * 0.025 / PERIOD_S
+        if bridged:
+            assert votes.seen == votes.periods, lost
+        else:
+            assert votes.periods - votes.seen >= opening_periods - 2, lost
+    assert walls(s, reading(front=1000, left=56, right=56), False, SENSE_M)[LEFT] is True
+
+
 def test_a_straight_begun_inside_the_cell_counts_the_rangings_of_the_turn_before():
     """Out of a turn in a classic cell the straight begins with the side sensors 39 mm
     into the cell, past the posts: the ranging held then (read in the turn's end) is
