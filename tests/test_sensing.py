@@ -148,6 +148,7 @@ def test_a_few_lost_rangings_in_a_row_between_two_of_one_wall_are_no_opening():
             assert votes.seen == votes.periods, lost
         else:
             assert votes.periods - votes.seen >= opening_periods - 2, lost
+    # the longer run's opening votes stand, yet the wall's outnumber them past the share
     assert walls(s, reading(front=1000, left=56, right=56), False, SENSE_M)[LEFT] is True
 
 
