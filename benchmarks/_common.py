@@ -176,3 +176,19 @@ def solvable(files):
     from mousesim import maze as mazes
 
     return [f for f in files if mazes.load(f).shortest_path_length() is not None]
+
+
+SAMPLES = ("quick", "stated", "full")
+
+
+def maze_sample(name: str) -> list[Path]:
+    """A fixed, sorted list of mazes (SAMPLES): ``quick`` every 12th classic file, every
+    3rd half-size file, 10 generated; ``stated`` every 5th classic file, every half-size
+    file, 20 generated; ``full`` every solvable shared maze and 50 generated."""
+    classic = solvable(sorted((SHARED / "classic").glob("*.txt")))
+    half = solvable(sorted((SHARED / "halfsize").glob("*.txt")))
+    if name == "quick":
+        return classic[::12] + half[::3] + generated(10)
+    if name == "stated":
+        return classic[::5] + half + generated(20)
+    return classic + half + generated(50)

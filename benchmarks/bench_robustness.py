@@ -35,11 +35,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import (  # noqa: E402
     BENCHMARKS,
     OUT,
-    SHARED,
-    generated,
+    SAMPLES,
     machine,
+    maze_sample,
     run_kept,
-    solvable,
     write_atomic,
     write_section,
 )
@@ -156,16 +155,6 @@ def config_for(changes: dict) -> MissionConfig:
     return dataclasses.replace(base, sim=dataclasses.replace(base.sim, tof=tof, **sim_changes))
 
 
-def sample(name: str) -> list[Path]:
-    classic = solvable(sorted((SHARED / "classic").glob("*.txt")))
-    half = solvable(sorted((SHARED / "halfsize").glob("*.txt")))
-    if name == "quick":
-        return classic[::12] + half[::3] + generated(10)
-    if name == "stated":
-        return classic[::5] + half + generated(20)
-    return classic + half + generated(50)
-
-
 def failure_reasons(reports: list[dict]) -> str:
     """The commonest failures, shortened to their kind."""
     kinds = Counter()
@@ -196,14 +185,14 @@ def run_setting(name: str, changes: dict, seed: int, files: list[Path], jobs: in
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--sample", choices=("quick", "stated", "full"), default="stated")
+    parser.add_argument("--sample", choices=SAMPLES, default="stated")
     parser.add_argument("--only", nargs="+", metavar="NAME", help="settings to run")
     parser.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
     parser.add_argument("--fresh", action="store_true",
                         help="run every mission again, not only those not kept from before")
     args = parser.parse_args()
     OUT.mkdir(exist_ok=True)
-    files = sample(args.sample)
+    files = maze_sample(args.sample)
     settings = {k: v for k, v in SETTINGS.items() if not args.only or k in args.only}
     lines = [f"## Robustness (`python benchmarks/bench_robustness.py --sample {args.sample}`)",
              "", f"Machine: {machine()}. {len(files)} mazes per setting (sample "

@@ -83,7 +83,7 @@ from .odometry import Odometry
 from .planner import ARRIVED, Planner
 from .sensing import FRONT, LEFT, RIGHT, WallSensing
 from .steering import Steering
-from .wallmap import HEADING_NAMES, WallMap, step, wall_key
+from .wallmap import HEADING_NAMES, SOUTH, WEST, WallMap, step, wall_key
 
 __all__ = ["CELEBRATE", "DONE", "DRIVE", "EXPLORE", "FAILED", "IDLE", "PHASES", "RACE",
            "RETURN", "ROTATE", "SPEEDRUN", "SR_DRIVING", "SR_TURNING", "WAIT",
@@ -200,8 +200,9 @@ class MouseFirmware:
             return Command(oled=self._oled)
         if self._first_loop:
             self._first_loop = False
-            self._log_walls(readings, at_centre=True)
-            self._decide_at_centre()
+            if self.phase != WAIT:  # a remembered map waits for SW41 at once
+                self._log_walls(readings, at_centre=True)
+                self._decide_at_centre()
         # 1. SW41
         if readings.button and self.state == IDLE and self.goal_reached and self.phase == WAIT:
             self._start_speedrun()
@@ -723,6 +724,21 @@ class MouseFirmware:
             self.motion.run(Spin(turn))
         else:
             self._wait_for_button()
+
+    def remember_map(self, horizontal, vertical) -> None:
+        """Start from the walls an earlier search left in flash, as builders keep them
+        between runs: every cell known, the goal found, IDLE at the start waiting for
+        SW41 (a speedrun alone). ``horizontal[y][x]`` is the wall south of cell (x, y) and
+        ``vertical[x][y]`` the wall west of it, True a wall (WallMap's layout)."""
+        walls = self.walls
+        for x in range(walls.width):  # each cell's south and west: the boundary is closed
+            for y in range(walls.height):
+                walls.set_wall((x, y), SOUTH, bool(horizontal[y][x]))
+                walls.set_wall((x, y), WEST, bool(vertical[x][y]))
+                walls.visit((x, y))
+        self.goal_reached = True
+        self.planner.leg_index = len(self.planner.legs)
+        self._wait_for_button()
 
     def _wait_for_button(self) -> None:
         self._homing = False

@@ -18,6 +18,8 @@ from . import maze as mazes
 from . import mazegen, output, signals
 from .errors import InputError
 
+SPEEDRUN_ONLY_HELP = ("skip the search: the mouse starts with the maze's walls remembered "
+                      "and races at once ([run] speedrun_only)")
 CONFIG_HELP = ("TOML file with [run], [sim], [sim.tof], [sim.maze], [mouse], [firmware] and "
                "[halfsize] tables (see the README)")
 MAX_DRIVE_S = 3600.0
@@ -274,12 +276,16 @@ def _mission_maze(args) -> mazes.Maze:
     return maze.replace(name=f"generated-{width}x{height}-seed{args.seed}")
 
 
-def _with_time_limit(config, limit: float | None):
-    """The mission config with ``--time-limit`` applied, when one was given."""
-    if limit is None:
+def _with_run_options(config, limit: float | None, speedrun_only: bool = False):
+    """The mission config with ``--time-limit`` and ``--speedrun-only`` applied, when
+    given."""
+    changes = {} if limit is None else {"time_limit_s": limit}
+    if speedrun_only:
+        changes["speedrun_only"] = True
+    if not changes:
         return config
     try:
-        run = dataclasses.replace(config.run, time_limit_s=limit)
+        run = dataclasses.replace(config.run, **changes)
     except ValueError as error:
         raise UsageError(f"--time-limit: {error}") from None
     return dataclasses.replace(config, run=run)
@@ -290,7 +296,8 @@ def cmd_run(args) -> int:
     from .runner import Mission, load_config
 
     maze = _mission_maze(args)
-    config = _with_time_limit(load_config(args.config, args.world), args.time_limit)
+    config = _with_run_options(load_config(args.config, args.world), args.time_limit,
+                               args.speedrun_only)
     output.check({"--json": args.json, "--rrd": args.rrd}, (args.maze, args.config))
     spawn = args.spawn and _viewer_can_start(recording=args.rrd)
     observer = None
@@ -390,7 +397,7 @@ def cmd_mms(args) -> int:
     if args.cwd is not None and not Path(args.cwd).is_dir():
         raise UsageError(f"--cwd {args.cwd}: no such folder")
     maze = mazes.load(args.maze)
-    config = _with_time_limit(load_config(args.config, args.world), args.time_limit)
+    config = _with_run_options(load_config(args.config, args.world), args.time_limit)
     output.check({"--json": args.json, "--rrd": args.rrd}, (args.maze, args.config))
     observer = None
     if args.rrd:
@@ -425,7 +432,8 @@ def cmd_batch(args) -> int:
         raise UsageError("no maze files (.txt, .num, .maz) in the paths given")
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs must be 1 or more, not {args.jobs}")
-    config = _with_time_limit(load_config(args.config, args.world), args.time_limit)
+    config = _with_run_options(load_config(args.config, args.world), args.time_limit,
+                               args.speedrun_only)
     output.check({"--json": args.json, "--csv": args.csv}, (args.config, *files))
     from controllers.config import FirmwareConfig
 
@@ -714,6 +722,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--json", help="write the run report here")
     p.add_argument("--time-limit", type=float, help="simulated seconds (default 600)")
+    p.add_argument("--speedrun-only", action="store_true", help=SPEEDRUN_ONLY_HELP)
     p.add_argument("--rrd", help="write a Rerun recording of the run here")
     p.add_argument("--spawn", action="store_true", help="stream to a live Rerun viewer")
     p.add_argument("--rrd-rate", type=float, default=50.0,
@@ -766,6 +775,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of every run's imperfections")
     p.add_argument("--config", help=CONFIG_HELP)
     p.add_argument("--time-limit", type=float, help="simulated seconds per run (default 600)")
+    p.add_argument("--speedrun-only", action="store_true", help=SPEEDRUN_ONLY_HELP)
     p.add_argument("--json", help="write the summary and every run report here")
     p.add_argument("--csv", help="write one row per run here")
     _add_world(p)

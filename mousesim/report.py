@@ -21,7 +21,9 @@ def format_summary(report: dict, world: str | None = None) -> str:
         ("maze", f"{report['maze'] or '(unnamed)'} ({w}x{h}), strategy {report['strategy']}, "
                  f"seed {report['seed']}" + (f", world {world}" if world else "")),
         ("outcome", outcome),
-        ("explore", f"{_fmt(explore['sim_time_s'], ' s')}, {explore['steps']} cell moves, "
+        ("explore", "skipped: the walls remembered ([run] speedrun_only)"
+                    if report.get("speedrun_only") else
+                    f"{_fmt(explore['sim_time_s'], ' s')}, {explore['steps']} cell moves, "
                     f"{explore['cells_visited']} cells, {_fmt(explore['distance_m'], ' m', 2)}"),
         ("speedrun", f"{_fmt(speedrun['sim_time_s'], ' s', 2)}, "
                      f"{max(len(speedrun['path']) - 1, 0)} cell moves, "

@@ -45,6 +45,10 @@ class RunConfig:
     """Simulated time allowed: the contest's 10 minutes."""
     button_delay_s: float = 1.0
     """How long the operator waits, once the mouse is IDLE at the start, before pressing SW41."""
+    speedrun_only: bool = False
+    """Skip the search: the firmware starts with the maze's walls remembered, as from an
+    earlier search kept in flash, and the operator presses SW41 for the speedrun (tuning
+    the race without the minutes of the search before it)."""
 
     def __post_init__(self) -> None:
         if not self.time_limit_s > 0:
@@ -228,6 +232,19 @@ class Mission:
         self._max_speed = 0.0
         self._reached_goal = False
         self.wall_time_s = 0.0
+        if config.run.speedrun_only:
+            self._remember_map()
+
+    def _remember_map(self) -> None:
+        """The maze's walls into the firmware's memory, the mission waiting at the start
+        for SW41 (``[run] speedrun_only``)."""
+        remember = getattr(self.firmware, "remember_map", None)
+        if remember is None:
+            raise ValueError("[run] speedrun_only needs a firmware that remembers a map")
+        remember(self.maze.horizontal, self.maze.vertical)
+        self.telemetry = self.firmware.telemetry()
+        self.phase = WAIT
+        self._explore_end_s = self._wait_since = 0.0
 
     def run(self, progress=None) -> dict:
         """Run to the end (success, failure, time limit or Ctrl-C); return the report.
@@ -357,6 +374,7 @@ class Mission:
             "success": success,
             "failure": None if success else (self.failure or f"stopped during the {self.phase}"),
             "phase": self.phase,
+            "speedrun_only": self.config.run.speedrun_only,
             "touches": sim.touches,
             "explore": {
                 "sim_time_s": round(explore_end, 4),

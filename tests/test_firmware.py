@@ -190,6 +190,25 @@ def test_speedrun_waits_for_sw41():
     assert t.state == SPEEDRUN and t.phase == RACE
 
 
+def test_a_remembered_map_waits_for_sw41_and_races_the_shortest_path():
+    """The walls of an earlier search, remembered: no search, IDLE at the start with
+    the goal found until SW41, then the race along a shortest path of the maze."""
+    maze = mazegen.generate(7, 6, 6)
+    firmware = firmware_for(maze)
+    firmware.remember_map(maze.horizontal, maze.vertical)
+    t = firmware.telemetry()
+    assert t.phase == WAIT and t.state == IDLE and t.goal_found and "SW41" in t.message
+    assert t.walls == (maze.horizontal, maze.vertical)
+    assert len(t.visited) == maze.width * maze.height
+    assert len(t.planned_path) - 1 == maze.shortest_path_length()
+    mouse, states, cells = fly(maze, firmware, seconds=60.0)
+    t = firmware.telemetry()
+    assert t.phase == DONE, t.message
+    assert states[0] == (IDLE, "") and (DRIVE, "") not in states  # it never searched
+    assert (cells[0], cells[-1]) == (maze.start, cells[-1]) and cells[-1] in maze.goals
+    assert len(cells) - 1 == maze.shortest_path_length()
+
+
 def test_unreachable_goal_says_so_and_stays_idle():
     maze = mazegen.generate(2, 5, 5)
     # wall the goal cell in completely

@@ -55,7 +55,8 @@ def test_small_mission_succeeds_with_a_shortest_speedrun(small_report):
 
 
 def test_report_fields(small_report):
-    for field in ("maze", "size", "strategy", "seed", "success", "failure", "touches", "explore",
+    for field in ("maze", "size", "strategy", "seed", "success", "failure", "speedrun_only",
+                  "touches", "explore",
                   "speedrun", "wall_map_errors", "sim_time_s", "wall_time_s",
                   "real_time_factor", "physics_steps", "motors"):
         assert field in small_report
@@ -80,6 +81,26 @@ def test_the_speedrun_is_set_beside_its_lower_bound(small_report):
     assert (len(path) - 1.5) * 0.18 * (math.pi / 4) / top < speedrun["lower_bound_s"]
     assert speedrun["lower_bound_s"] < speedrun["sim_time_s"]
     assert "the speedrun took" in format_summary(small_report)
+
+
+def test_a_speedrun_alone_races_the_remembered_walls(small_report):
+    """[run] speedrun_only: no search; the operator's SW41 after its delay, the race
+    along a shortest path above its lower bound, with the motors' balance not yet
+    measured (a mouse's first run)."""
+    config = MissionConfig(run=RunConfig(speedrun_only=True))
+    report = Mission(SMALL, config, seed=1).run()
+    assert report["success"], report["failure"]
+    assert report["speedrun_only"] and not small_report["speedrun_only"]
+    assert report["explore"] == {"sim_time_s": 0.0, "steps": 0, "cells_visited": 1,
+                                 "distance_m": 0.0}
+    speedrun = report["speedrun"]
+    assert len(speedrun["path"]) - 1 == SMALL.shortest_path_length()
+    assert speedrun["lower_bound_s"] < speedrun["sim_time_s"]
+    assert report["motors"]["measured_gains"] == [1.0, 1.0]
+    # before the race only the operator's wait; after it, the stop in the goal cell
+    before_and_after = report["sim_time_s"] - speedrun["sim_time_s"]
+    assert RunConfig().button_delay_s < before_and_after < RunConfig().button_delay_s + 1.0
+    assert "skipped" in format_summary(report)
 
 
 def test_same_seed_same_run():
@@ -148,6 +169,25 @@ def test_run_command_exit_status_json_and_summary(tmp_path, shared_mazes):
     assert report["success"] and report["size"] == [5, 5]
     assert "SUCCESS" in result.stdout and "speedrun" in result.stdout
     assert "seed 7, world contest" in result.stdout  # the default world, named
+
+
+def test_run_and_batch_race_alone_with_speedrun_only(tmp_path):
+    """``--speedrun-only``: the search skipped, said so in the summary; the speedrun of
+    ``run`` and ``batch`` the same mission, bit for bit."""
+    out = tmp_path / "report.json"
+    result = cli("run", "--seed", 7, "--size", "5x5", "--speedrun-only", "--json", out)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(out.read_text())
+    assert report["speedrun_only"] and report["explore"]["steps"] == 0
+    assert "skipped: the walls remembered" in result.stdout
+    maze = tmp_path / "mazes" / "m.txt"
+    maze.parent.mkdir()
+    assert cli("maze", "generate", "--seed", 7, "--size", "5x5", "-o", maze).returncode == 0
+    result = cli("batch", maze.parent, "--seed", 7, "--speedrun-only", "--json",
+                 tmp_path / "b.json")
+    assert result.returncode == 0, result.stderr
+    (run,) = json.loads((tmp_path / "b.json").read_text())["runs"]
+    assert run["speedrun_only"] and run["speedrun"] == report["speedrun"]
 
 
 def test_unsolvable_maze_fails_cleanly_inside_the_limit(tmp_path, shared_mazes):
