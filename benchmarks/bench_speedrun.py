@@ -1,7 +1,10 @@
 """The speedrun alone, against the least time the mouse's physics allow on its path.
 
 Run: python benchmarks/bench_speedrun.py [--sample quick|stated|full] [--seed N] [--jobs N]
-(writes the "speedrun" section of BENCHMARKS.md and out/speedrun-*.json)
+[--config FILE.toml]
+(writes the "speedrun" section of BENCHMARKS.md and out/speedrun-*.json; with
+``--config``, a setting to try on top of the contest world, it prints the table and
+writes out/speedrun-*-CONFIG.json only)
 
 Every mission is ``[run] speedrun_only`` in the ``contest`` world: the firmware starts
 with the maze's walls remembered, as from an earlier search kept in flash, and races
@@ -36,6 +39,7 @@ from _common import (  # noqa: E402
 
 from mousesim import batch  # noqa: E402
 from mousesim.batch import pct  # noqa: E402
+from mousesim.config import ConfigError  # noqa: E402
 from mousesim.runner import load_config  # noqa: E402
 
 WORLD = "contest"
@@ -94,23 +98,31 @@ def main() -> None:
     parser.add_argument("--sample", choices=SAMPLES, default="full")
     parser.add_argument("--seed", type=int, default=0, help="the imperfections' seed")
     parser.add_argument("--jobs", type=int, help="worker processes (default: all cores)")
+    parser.add_argument("--config", help="a TOML file on top of the contest world: the "
+                        "table is printed, BENCHMARKS.md left as it is")
     args = parser.parse_args()
     OUT.mkdir(exist_ok=True)
     files = maze_sample(args.sample)
-    base = load_config(None, WORLD)
+    try:
+        base = load_config(args.config, WORLD)
+    except ConfigError as error:
+        sys.exit(f"bench_speedrun: {error}")
     config = dataclasses.replace(base, run=dataclasses.replace(base.run, speedrun_only=True))
+    name = args.sample + (f"-{Path(args.config).stem}" if args.config else "")
     jobs = max(1, args.jobs or os.cpu_count() or 1)
     try:
-        reports = run_kept(files, config, args.seed, jobs, f"speedrun-{args.sample}",
-                           f"speedrun alone, {args.sample}")
+        reports = run_kept(files, config, args.seed, jobs, f"speedrun-{name}",
+                           f"speedrun alone, {name}")
     except KeyboardInterrupt:
         sys.exit(f"\ninterrupted: the missions that finished are kept in {OUT}/*.runs.jsonl;"
                  " run the same command again to go on")
-    write_atomic(OUT / f"speedrun-{args.sample}.json", json.dumps(reports, indent=1))
+    write_atomic(OUT / f"speedrun-{name}.json", json.dumps(reports, indent=1))
     by_family: dict[str, list[dict]] = {}
     for path, report in zip(files, reports):
         by_family.setdefault(family(path), []).append(report)
-    lines = [f"## Speedrun alone (`python benchmarks/bench_speedrun.py --sample {args.sample}`)",
+    command = f"python benchmarks/bench_speedrun.py --sample {args.sample}" + (
+        f" --config {args.config}" if args.config else "")
+    lines = [f"## Speedrun alone (`{command}`)",
              "", f"Machine: {machine()}. The {WORLD} world, seed {args.seed}, `[run] "
              "speedrun_only` (the walls remembered, no search); times are simulated "
              "seconds, the bound is mousesim.bound's point mass on the same path.", "",
@@ -119,7 +131,8 @@ def main() -> None:
              "|---|---|---|---|---|---|---|---|---|---|"]
     lines += [row(name, group, jobs) for name, group in by_family.items()]
     lines += ["", *notes(reports)]
-    write_section("speedrun", "\n".join(lines))
+    if not args.config:
+        write_section("speedrun", "\n".join(lines))
     print("\n".join(lines))
 
 

@@ -28,8 +28,10 @@ class TimeBudget:
     """Prices the rest of the mission from what the mouse has measured of itself."""
 
     def __init__(self, config: FirmwareConfig, walls: WallMap, stats: MotionStats,
-                 turn_size_m: float):
+                 turn_size_m: float, race_turn_pwm: int | None = None):
         self.config, self.walls, self.stats = config, walls, stats
+        self.race_turn_pwm = config.search_turn_pwm if race_turn_pwm is None else race_turn_pwm
+        """The PWM the speedrun's smooth turns are entered at."""
         self.turn_size_m = turn_size_m
         """A smooth turn's size (m); 0 when the mouse turns in place."""
         self.goals = tuple(tuple(c) for c in config.geometry.goals)
@@ -69,7 +71,7 @@ class TimeBudget:
         accel = cfg.pwm_rate_for(profile.accel_mps2) * per_pwm
         search_accel = cfg.accel_pwm_per_s * per_pwm  # a staircase's steps
         smooth = self.turn_size_m > 0
-        corner = (cfg.search_turn_pwm - cfg.min_pwm) * per_pwm if smooth else 0.0
+        corner = (self.race_turn_pwm - cfg.min_pwm) * per_pwm if smooth else 0.0
         turn_s = stats.longest_arc_s if smooth else stats.longest_spin_s
         total = turn_s * (len(runs) - 1) + SPEEDRUN_SETTLE_S * len(runs)  # corners, settling
         if runs[0][0] != g.start_heading:

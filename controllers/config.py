@@ -341,7 +341,8 @@ def check_ranges(obj, ranges: dict[str, tuple[float, float]]) -> None:
 PWM_FIELDS = ("base_pwm", "turn_pwm", "min_pwm", "celebration_pwm", "search_turn_pwm")
 RATE_LIMITS = {"accel_pwm_per_s": (1.0, 1e5), "turn_decel_rad_s2": (0.1, 1e4)}
 SPEEDRUN_LIMITS = {"speedrun_speed_mps": (0.01, 20.0), "speedrun_accel_mps2": (0.01, 100.0),
-                   "speedrun_decel_mps2": (0.01, 100.0)}
+                   "speedrun_decel_mps2": (0.01, 100.0),
+                   "speedrun_turn_lateral_mps2": (0.01, 100.0)}
 GAIN_MAX = 1e6
 """Largest gain a config may set: far beyond any that keeps a loop stable, finite."""
 
@@ -408,6 +409,9 @@ class FirmwareConfig:
     speedrun_decel_mps2: float | None = None
     """SPEEDRUN braking (m/s²) into a turn or to the stop in the goal; unset: as its
     acceleration's default."""
+    speedrun_turn_lateral_mps2: float | None = None
+    """SPEEDRUN smooth turns at the speed that gives this lateral acceleration (m/s²) at
+    their tightest; unset: at the search's turn speed (``search_turn_pwm``)."""
     turn_pwm: int = 55
     """Peak PWM of an in-place turn."""
     min_pwm: int = 22
@@ -521,6 +525,15 @@ class FirmwareConfig:
             return cruise
         return min(cruise, self.base_pwm)
 
+    def speedrun_turn_pwm(self, peak_curvature: float) -> int:
+        """The PWM the speedrun's smooth turns, of ``peak_curvature`` (1/m) at their
+        tightest, are entered at: ``speedrun_turn_lateral_mps2``'s speed, or the
+        search's."""
+        if self.speedrun_turn_lateral_mps2 is None or peak_curvature <= 0:
+            return self.search_turn_pwm
+        speed = math.sqrt(self.speedrun_turn_lateral_mps2 / peak_curvature)
+        return max(self.min_pwm + 1, self.pwm_for_speed(speed))
+
     def pwm_for_speed(self, speed_mps: float) -> int:
         """The PWM that cruises at ``speed_mps`` by the motor calibration (at most full
         PWM)."""
@@ -561,11 +574,16 @@ class HalfSizeFirmware:
     """Slower than its search speed: its smooth turns are half the size at the same
     wheel speeds, so the heading would have to turn twice as fast through the same
     motor lag."""
+    speedrun_turn_lateral_mps2: float | None = None
+    """Its speedrun's smooth turns, as [firmware]'s (unset: at its search's turn speed),
+    its own for the same reason."""
 
     def __post_init__(self) -> None:
         own = {f.name for f in fields(self)}
         check_ranges(self, {name: (1, PWM_MAX) for name in PWM_FIELDS if name in own})
         check_ranges(self, {name: r for name, r in RATE_LIMITS.items() if name in own})
+        check_ranges(self, {name: r for name, r in SPEEDRUN_LIMITS.items()
+                            if name in own and getattr(self, name) is not None})
 
 
 ROLLING_RADIUS_FACTOR = {"classic": 0.9946, "halfsize": 0.9892}

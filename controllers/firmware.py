@@ -151,7 +151,7 @@ class MouseFirmware:
         self.steering = Steering(config, self.odometry, self.sensing)
         self.motion = Motion(config, self.odometry, self.sensing, self.steering)
         self.planner = Planner(config, self.walls, self.odometry, self.motion.stats,
-                               self.motion.turn_size_m)
+                               self.motion.turn_size_m, self.motion.race_turn_pwm)
         self.goal_reached = False
         self.message = ""
         self._homing = False

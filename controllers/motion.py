@@ -91,6 +91,9 @@ class Straight:
     told (:meth:`Motion.stop_at`, :meth:`Motion.turn_at`)."""
     into_turn: bool = False
     """At ``end_m`` the next move, a smooth turn, takes over at speed: no stop."""
+    turn_pwm: int | None = None
+    """The PWM that smooth turn is entered at, braked to by where it begins; None: the
+    search's (``search_turn_pwm``)."""
     search: bool = True
     """A search straight (DRIVE, not SPEEDRUN): its cruise speed is measured."""
     by_heading: bool = False
@@ -174,10 +177,12 @@ class Straight:
         decel, brake = cfg.decel_mps2 / r, None
         if self.decel_mps2 is not None:  # the braking torque, so the PWM below the EMF, scales
             decel, brake = self.decel_mps2 / r, cfg.brake_pwm * self.decel_mps2 / cfg.decel_mps2
-        if self.turn_m is not None and self.max_pwm > cfg.search_turn_pwm:
+        turn_pwm = cfg.search_turn_pwm if self.turn_pwm is None else self.turn_pwm
+        if self.turn_m is not None and self.max_pwm > turn_pwm:
             # brake to the smooth turn's speed by where it begins
+            end_speed = (turn_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
             base = min(base, m.braking.pwm(base, (self.turn_m - travelled) / r, speed,
-                                           decel, end_speed=m.turn_speed, brake_pwm=brake))
+                                           decel, end_speed=end_speed, brake_pwm=brake))
         if self.stop_m is not None:
             approach = m.braking.pwm(base, (self.stop_m - travelled) / r, speed, decel,
                                      brake_pwm=brake)
@@ -201,6 +206,8 @@ class SmoothTurn:
     """+1 anticlockwise (left), -1 clockwise (right)."""
     theta0: float = 0.0
     """The cardinal heading it turns from."""
+    max_pwm: int | None = None
+    """Base PWM it turns at, at most; None: the search's (``search_turn_pwm``)."""
     pwm: int = 0
     """Base PWM in the turn."""
     t0: float = 0.0
@@ -211,8 +218,8 @@ class SmoothTurn:
         odo, cfg = m.odometry, m.config
         self.direction = 1 if self.turn == 3 else -1
         self.theta0 = odo.cardinal(odo.heading)
-        self.pwm = min(cfg.search_turn_pwm if handover_pwm is None else handover_pwm,
-                       cfg.search_turn_pwm)
+        cap = cfg.search_turn_pwm if self.max_pwm is None else self.max_pwm
+        self.pwm = min(cap if handover_pwm is None else handover_pwm, cap)
         self.t0, self.ref = odo.t, odo.encoders
         m.yaw_window.clear()
         m.ahead_m = m.turn_size_m + odo.lateral.ahead_after_turn(self.turn)
@@ -413,7 +420,10 @@ class Motion:
         self.arc_profile = ArcProfile(self.turn_size_m) if self.turn_size_m else None
         """The smooth quarter turn's profile; None when turns are in place."""
         self.turn_speed = (config.search_turn_pwm - config.min_pwm) / config.pwm_per_wheel_rad_s
-        """Wheel speed (rad/s) a smooth turn is entered at."""
+        """Wheel speed (rad/s) a search's smooth turn is entered at."""
+        self.race_turn_pwm = config.speedrun_turn_pwm(
+            self.arc_profile.peak_curvature if self.arc_profile else 0.0)
+        """The PWM the speedrun's smooth turns are entered at."""
         self.arc_held_s = (ARC_HELD_FACTOR * ARC_MAX_LENGTHS * self.arc_profile.length_m
                            / (self.turn_speed * g.wheel_radius_m)
                            if self.arc_profile and self.turn_speed > 0 else math.inf)

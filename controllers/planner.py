@@ -28,7 +28,7 @@ class Planner:
     """The legs of the search, the flood behind each decision, the speedrun plan."""
 
     def __init__(self, config: FirmwareConfig, walls: WallMap, odometry: Odometry,
-                 stats: MotionStats, turn_size_m: float):
+                 stats: MotionStats, turn_size_m: float, race_turn_pwm: int | None = None):
         g = config.geometry
         self.config, self.walls, self.odometry = config, walls, odometry
         self.start: Cell = tuple(g.start)
@@ -48,7 +48,10 @@ class Planner:
         self._proven_revision: int | None = None
         """The walls' revision when the proof leg found the path proven."""
         self.planned_path: tuple[Cell, ...] = ()
-        self.budget = TimeBudget(config, walls, stats, turn_size_m)
+        self.race_turn_pwm = config.search_turn_pwm if race_turn_pwm is None else race_turn_pwm
+        """The PWM the speedrun's smooth turns are entered at (the search's unless
+        ``speedrun_turn_lateral_mps2`` is set)."""
+        self.budget = TimeBudget(config, walls, stats, turn_size_m, self.race_turn_pwm)
         self.smooth_turns = turn_size_m > 0
         self._flood_snapshot: tuple[list | None, tuple | None] = (None, None)
         self._turn_log_snapshot: tuple = ()
@@ -162,14 +165,17 @@ class Planner:
             rolled_in, rolling = rolling, i + 1 < len(runs) and self.smooth_turns
             if cfg.staircase_step(cells, rolled_in and rolling):
                 moves.append(Straight(cfg.base_pwm, cfg.accel_pwm_per_s, end_m=cells * cell_m,
-                                      into_turn=rolling, search=False))
+                                      into_turn=rolling, turn_pwm=self.race_turn_pwm,
+                                      search=False))
             else:
                 open_cells = self.walls.open_stretch(path[at], direction, cells)
                 moves.append(Straight(cfg.speedrun_cruise_pwm(open_cells), ramp,
                                       decel_mps2=profile.decel_mps2, end_m=cells * cell_m,
-                                      into_turn=rolling, search=False, by_heading=True))
+                                      into_turn=rolling, turn_pwm=self.race_turn_pwm,
+                                      search=False, by_heading=True))
             if rolling:
-                moves.append(SmoothTurn((runs[i + 1][0] - direction) % 4))
+                moves.append(SmoothTurn((runs[i + 1][0] - direction) % 4,
+                                        max_pwm=self.race_turn_pwm))
             heading = direction
             at += cells
         return moves

@@ -101,6 +101,38 @@ def test_a_smooth_turn_at_speed_ends_on_the_new_centre_line():
     assert layers.motion.stats.longest_arc_s > 0
 
 
+@pytest.mark.parametrize("lateral_mps2", [None, 5.0])
+def test_a_speedrun_turn_is_entered_at_the_speed_of_its_lateral_acceleration(lateral_mps2):
+    """``speedrun_turn_lateral_mps2``: a straight at speed brakes to the turn's speed,
+    which at the profile's tightest curvature gives that lateral acceleration; unset,
+    to the search's turn speed. Either way the turn ends on the new centre line."""
+    layers = Layers(open_maze(3, 4), speedrun_turn_lateral_mps2=lateral_mps2)
+    config, motion = layers.config, layers.motion
+    turn_pwm = motion.race_turn_pwm
+    layers.motion.run(Straight(150, 1800.0, end_m=2 * CELL, into_turn=True, turn_pwm=turn_pwm),
+                      SmoothTurn(1, max_pwm=turn_pwm), Straight(70, 600.0, end_m=CELL))
+    entered = None
+    while not layers.motion.idle and layers.mouse.t < 10:
+        if entered is None and isinstance(layers.motion.current, SmoothTurn):
+            entered = (layers.mouse.w[0] + layers.mouse.w[1]) / 2 * config.geometry.wheel_radius_m
+        layers.step()
+    per_pwm = config.geometry.wheel_radius_m / config.pwm_per_wheel_rad_s
+    asked = (turn_pwm - config.min_pwm) * per_pwm
+    if lateral_mps2 is None:
+        assert turn_pwm == config.search_turn_pwm
+    else:  # within a PWM count of the speed that turns at that lateral acceleration
+        speed = math.sqrt(lateral_mps2 / motion.arc_profile.peak_curvature)
+        assert abs(asked - speed) <= per_pwm
+        assert turn_pwm > config.search_turn_pwm
+    assert entered == pytest.approx(asked, rel=0.15)  # braked to it by the turn's start
+    # two cells north, round the corner, a cell east; the faster turn lags its profile
+    # more and swings wider (6 mm at 5 m/s², with no wall here to centre on after it)
+    off = 0.004 if lateral_mps2 is None else 0.010
+    assert layers.odometry.heading == 1
+    assert layers.mouse.x == pytest.approx(1.5 * CELL, abs=off)
+    assert layers.mouse.y == pytest.approx(2.5 * CELL, abs=off)
+
+
 def test_a_smooth_turn_that_goes_on_far_longer_than_a_turn_takes_is_held():
     """Wedged with its wheels slipping (the gyro turning nothing, the wheels' mean not
     moving on), a smooth turn never reaches its end; the stall watch, which sees the

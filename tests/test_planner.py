@@ -19,11 +19,12 @@ L_PATH = [(0, 0), (0, 1), (0, 2), (1, 2)]
 """North two cells, then east one."""
 
 
-def planner(strategy="proven", turn_size_m=0.054, **geometry):
+def planner(strategy="proven", turn_size_m=0.054, race_turn_pwm=None, **geometry):
     config = FirmwareConfig(strategy=strategy, geometry=Geometry(**geometry))
     walls = WallMap(config.geometry.maze_width, config.geometry.maze_height)
     odometry = Odometry(config.geometry)
-    return Planner(config, walls, odometry, MotionStats(), turn_size_m), walls, odometry
+    return (Planner(config, walls, odometry, MotionStats(), turn_size_m, race_turn_pwm),
+            walls, odometry)
 
 
 def test_straight_runs_of_a_path():
@@ -104,6 +105,23 @@ def test_without_smooth_turns_the_speedrun_stops_and_spins():
     moves = p.speedrun_moves(L_PATH)
     assert [type(m) for m in moves] == [Spin, Straight, Spin, Straight]
     assert [m.turn for m in moves if isinstance(m, Spin)] == [3, 1]
+
+
+@pytest.mark.parametrize("race_turn_pwm", [None, 110])
+def test_the_speedrun_turns_at_its_own_speed_and_the_budget_prices_it(race_turn_pwm):
+    """The straight before a smooth turn brakes to the turn's PWM, the turn is taken at
+    it (the search's when unset), and a faster corner is priced shorter."""
+    p, walls, _ = planner(race_turn_pwm=race_turn_pwm)
+    for cell, d in (((0, 0), NORTH), ((0, 1), NORTH), ((0, 2), EAST)):
+        walls.set_wall(cell, d, False)
+    moves = p.speedrun_moves(L_PATH)
+    expected = race_turn_pwm or p.config.search_turn_pwm
+    (straight, turn, _) = moves
+    assert (straight.into_turn, straight.turn_pwm, turn.max_pwm) == (True, expected, expected)
+    slow, _, _ = planner()
+    slow.budget.walls = walls  # the same map: only the corner speed differs
+    faster = p.budget.speedrun_estimate(L_PATH) < slow.budget.speedrun_estimate(L_PATH)
+    assert faster == (race_turn_pwm is not None)
 
 
 def test_the_budget_gives_way_only_near_the_contest_time():

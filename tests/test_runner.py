@@ -11,6 +11,7 @@ import pytest
 from controllers.config import FirmwareConfig, HalfSizeFirmware
 from controllers.firmware import MouseFirmware
 from mousesim import mazegen
+from mousesim.config import ConfigError
 from mousesim.report import format_summary
 from mousesim.runner import (
     Mission,
@@ -154,6 +155,23 @@ def test_the_half_size_mouse_has_its_own_speeds(tmp_path):
     half_maze = mazegen.generate(2, 17, 17)  # above 16x16: a half-size maze
     mission = Mission(half_maze, config, seed=0)
     assert mission.sim.scale.name == "halfsize" and mission.firmware.config.base_pwm == 90
+
+
+def test_each_mouse_has_its_own_speedrun_turns(tmp_path):
+    """``speedrun_turn_lateral_mps2`` of [firmware] is the classic mouse's; the
+    half-size mouse's turns are half the size and take [halfsize]'s (unset: the
+    search's turn speed). A value out of range names its file and line."""
+    path = tmp_path / "turns.toml"
+    path.write_text("[firmware]\nspeedrun_turn_lateral_mps2 = 5.0\n")
+    config = load_config(path)
+    assert config.firmware_for("classic").speedrun_turn_lateral_mps2 == 5.0
+    assert config.firmware_for("halfsize").speedrun_turn_lateral_mps2 is None
+    path.write_text("[firmware]\nspeedrun_turn_lateral_mps2 = 5.0\n"
+                    "[halfsize]\nspeedrun_turn_lateral_mps2 = 2.5\n")
+    assert load_config(path).firmware_for("halfsize").speedrun_turn_lateral_mps2 == 2.5
+    path.write_text("[firmware]\nbase_pwm = 70\n[halfsize]\nspeedrun_turn_lateral_mps2 = -1.0\n")
+    with pytest.raises(ConfigError, match=r"turns.toml: line 4: .*speedrun_turn_lateral_mps2"):
+        load_config(path)
 
 
 def cli(*args, **kwargs):
