@@ -100,8 +100,10 @@ def run_kept(files: list[Path], config, seed: int, jobs: int, store_name: str, l
     """The reports of ``files`` run under ``config`` and ``seed`` (and ``strategy``), in
     order: each kept in OUT/``store_name``.runs.jsonl as it finishes, and those kept
     from before (by any benchmark, on the same code) not run again unless ``fresh``.
-    Progress on stderr, under ``label``."""
+    A progress bar under ``label`` on a terminal (none in a log)."""
     import sys
+
+    from tqdm import tqdm
 
     from mousesim import batch
 
@@ -111,19 +113,17 @@ def run_kept(files: list[Path], config, seed: int, jobs: int, store_name: str, l
     kept = {} if fresh else store.kept(files)
     todo = [f for f in files if f not in kept]
     by_name = {str(f): f for f in todo}
-    done = [len(kept)]
+    if kept:
+        print(f"{label}: {len(kept)} of {len(files)} missions kept from before", file=sys.stderr)
+    bar = tqdm(total=len(files), initial=len(kept), desc=label, unit="mission", disable=None)
 
     def progress(report):
         store.add(by_name[report["file"]], report)
-        done[0] += 1
-        print(f"\r{label}: {done[0]}/{len(files)}", end="", file=sys.stderr)
+        bar.update()
 
-    if kept:
-        print(f"{label}: {len(kept)} of {len(files)} missions kept from before", file=sys.stderr)
-    new = iter(batch.run_batch(todo, config, seed=seed, jobs=jobs, progress=progress))
-    reports = [kept[f] if f in kept else next(new) for f in files]
-    print(file=sys.stderr)
-    return reports
+    with bar:
+        new = iter(batch.run_batch(todo, config, seed=seed, jobs=jobs, progress=progress))
+        return [kept[f] if f in kept else next(new) for f in files]
 
 
 def write_section(name: str, body: str) -> None:

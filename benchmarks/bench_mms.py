@@ -19,6 +19,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from tqdm import tqdm
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, write_section  # noqa: E402
@@ -69,16 +71,16 @@ def main() -> None:
         if mazes.load(path).shortest_path_length() is not None:
             files.append(str(path))
     start = time.perf_counter()
-    with ProcessPoolExecutor(args.jobs) as pool:
+    with ProcessPoolExecutor(args.jobs) as pool, \
+            tqdm(total=len(files), unit="maze", disable=None) as bar:
         reports = []
-        for i, report in enumerate(pool.map(run_one, files), 1):
+        for report in pool.map(run_one, files):
             reports.append(report)
             if not report["success"] or report["touches"]:
-                print(f"{Path(report['file']).name}: {report['failure'] or ''} "
-                      f"touches {report['touches']}", file=sys.stderr)
-            print(f"\r{i}/{len(files)}", end="", file=sys.stderr)
+                tqdm.write(f"{Path(report['file']).name}: {report['failure'] or ''} "
+                           f"touches {report['touches']}", file=sys.stderr)
+            bar.update()
     took = time.perf_counter() - start
-    print(file=sys.stderr)
     n = len(reports)
     success = sum(r["success"] for r in reports) / n
     no_touch = sum(r["touches"] == 0 for r in reports) / n
