@@ -315,6 +315,10 @@ driven; steered through that heading, the mouse ended in a wall on every seed of
 contest world. Steered on the walls, with the front wall placing each turn, it raced
 on every seed (the front ranging places a turn a few millimetres late: 2 to 5% of the
 staircase's time). The steps are too short to reach more than the turn's speed."""
+KNOWN_RUN_MIN_CELLS = 2
+"""The fewest cells ahead, known and driven straight through, that the search speeds
+up for (``search_known_speed_mps``): over one it would brake again as it got there."""
+
 OPEN_STRETCH_CELLS = 3
 """A speedrun straight through this many cells in a row with no side wall, on a mouse
 without a gyro, cruises no faster than the search: there nothing but the posts checks
@@ -342,7 +346,8 @@ PWM_FIELDS = ("base_pwm", "turn_pwm", "min_pwm", "celebration_pwm", "search_turn
 RATE_LIMITS = {"accel_pwm_per_s": (1.0, 1e5), "turn_decel_rad_s2": (0.1, 1e4)}
 SPEEDRUN_LIMITS = {"speedrun_speed_mps": (0.01, 20.0), "speedrun_accel_mps2": (0.01, 100.0),
                    "speedrun_decel_mps2": (0.01, 100.0),
-                   "speedrun_turn_lateral_mps2": (0.01, 100.0)}
+                   "speedrun_turn_lateral_mps2": (0.01, 100.0),
+                   "search_known_speed_mps": (0.01, 20.0)}
 GAIN_MAX = 1e6
 """Largest gain a config may set: far beyond any that keeps a loop stable, finite."""
 
@@ -412,6 +417,11 @@ class FirmwareConfig:
     speedrun_turn_lateral_mps2: float | None = None
     """SPEEDRUN smooth turns at the speed that gives this lateral acceleration (m/s²) at
     their tightest; unset: at the search's turn speed (``search_turn_pwm``)."""
+    search_known_speed_mps: float | None = None
+    """DRIVE speed (m/s), up the speedrun's ramp, through a known run: the cells ahead
+    the plan goes straight through, each visited with every wall known (at least
+    KNOWN_RUN_MIN_CELLS), braked back to ``base_pwm`` by the first that is not; unset
+    or below the search's speed: every cell at ``base_pwm``."""
     turn_pwm: int = 55
     """Peak PWM of an in-place turn."""
     min_pwm: int = 22
@@ -534,6 +544,14 @@ class FirmwareConfig:
         speed = math.sqrt(self.speedrun_turn_lateral_mps2 / peak_curvature)
         return max(self.min_pwm + 1, self.pwm_for_speed(speed))
 
+    def known_run_pwm(self) -> int | None:
+        """The search's PWM through a known run (``search_known_speed_mps``), or None
+        when the search drives every cell at ``base_pwm``."""
+        if self.search_known_speed_mps is None:
+            return None
+        pwm = self.pwm_for_speed(self.search_known_speed_mps)
+        return pwm if pwm > self.base_pwm else None
+
     def pwm_for_speed(self, speed_mps: float) -> int:
         """The PWM that cruises at ``speed_mps`` by the motor calibration (at most full
         PWM)."""
@@ -577,6 +595,9 @@ class HalfSizeFirmware:
     speedrun_turn_lateral_mps2: float | None = None
     """Its speedrun's smooth turns, as [firmware]'s (unset: at its search's turn speed),
     its own for the same reason."""
+    search_known_speed_mps: float | None = None
+    """Its search's speed through a known run, as [firmware]'s (unset: at its search's
+    speed throughout)."""
 
     def __post_init__(self) -> None:
         own = {f.name for f in fields(self)}

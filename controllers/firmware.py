@@ -40,7 +40,9 @@ from .config import (
     FRONT_MARK_RANGINGS,
     FRONT_MARK_SPAN_CELLS,
     GYRO_CALIBRATION_S,
+    KNOWN_RUN_MIN_CELLS,
     MM_PER_M,
+    OPEN_STRETCH_CELLS,
     PASS_WALL_SHARE,
     SIDE_WALL_SHARE,
     STALL_COUNTS,
@@ -629,6 +631,7 @@ class MouseFirmware:
         direction = self.planner.next_direction()
         heading = self.odometry.heading
         if direction == heading:
+            self._hurry_through_known_run()
             return
         centre_m = travelled + self.config.geometry.cell_m / 2 - self.sensing.sense_offset_m
         turn = (direction - heading) % 4 if isinstance(direction, int) else 0
@@ -639,6 +642,22 @@ class MouseFirmware:
             self._turning_into = (straight, turn, RIGHT if turn == 1 else LEFT)
             return
         self.motion.stop_at(centre_m)
+
+    def _hurry_through_known_run(self) -> None:
+        """Driving straight on: through the known run ahead (``search_known_speed_mps``)
+        faster, back at the search's speed by the decision in the first cell past it."""
+        pwm = self.config.known_run_pwm()
+        if pwm is None or self.state != DRIVE:
+            return
+        run = self.planner.known_run()
+        odo = self.odometry
+        # through an open stretch only the posts check the encoders' heading: as the
+        # speedrun, a mouse without a gyro keeps the search's speed there
+        if run >= KNOWN_RUN_MIN_CELLS and (
+                self.config.geometry.has_gyro
+                or self.walls.open_stretch(odo.cell, odo.heading, run) < OPEN_STRETCH_CELLS):
+            straight = self.motion.current
+            self.motion.hurry(straight.next_sense_m + run * self.config.geometry.cell_m, pwm)
 
     def _decide_at_centre(self) -> None:
         """Stopped at a cell centre: arrive, turn, or drive on."""

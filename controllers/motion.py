@@ -126,6 +126,12 @@ class Straight:
     planner counts the cells between periods, and a straight that a long turn left the
     mouse past would otherwise end unseen, its cell never counted."""
     handover_pwm: int | None = None
+    hurry_pwm: int | None = None
+    """Through a known run (:meth:`Motion.hurry`): the PWM it speeds up to, above
+    ``max_pwm``; None: at ``max_pwm``."""
+    hurry_until_m: float = 0.0
+    """Where, from its start, it is back at ``max_pwm``'s speed."""
+    hurry_t0: float = 0.0
 
     def start(self, m: Motion, handover_pwm: int | None) -> None:
         odo, cfg = m.odometry, m.config
@@ -169,7 +175,10 @@ class Straight:
         odo.lateral.dead_reckon(travelled)
         speed = m.wheel_speed(travelled / odo.m_per_count)
         base = min(self.max_pwm, cfg.min_pwm + self.accel * (odo.t - self.t0))
-        cruising = (self.search and self.max_pwm == cfg.base_pwm and odo.t - self.t0
+        if self.hurry_pwm is not None:
+            base = self._hurried(m, travelled, speed)
+        cruising = (self.search and self.max_pwm == cfg.base_pwm and self.hurry_pwm is None
+                    and odo.t - self.t0
                     > CRUISE_RAMP_FACTOR * (cfg.base_pwm - cfg.min_pwm) / self.accel)
         if cruising and self.stop_m is None and self.turn_m is None:
             m.stats.sample_cruise(speed / (cfg.base_pwm - cfg.min_pwm))
@@ -194,6 +203,23 @@ class Straight:
         steer = m.steering.update(readings, dt, diff, speed * r, lambda: m.sensing.clear_of_posts(
             travelled, self.next_sense_m, speed * r), travelled, by_heading=self.by_heading)
         return _pwm(base - steer), _pwm(base + steer)
+
+    def _hurried(self, m: Motion, travelled: float, speed: float) -> float:
+        """The base PWM through a known run: up the speedrun's ramp from ``max_pwm``
+        (or from rest, whichever is lower) to ``hurry_pwm``, braking at the speedrun's
+        braking to ``max_pwm``'s speed by ``hurry_until_m``; past it, ``max_pwm``."""
+        odo, cfg = m.odometry, m.config
+        if travelled >= self.hurry_until_m:
+            self.hurry_pwm = None
+            return min(self.max_pwm, cfg.min_pwm + self.accel * (odo.t - self.t0))
+        r = cfg.geometry.wheel_radius_m
+        profile = cfg.speedrun_profile()
+        ramp = min(self.hurry_pwm, cfg.min_pwm + self.accel * (odo.t - self.t0),
+                   self.max_pwm + cfg.pwm_rate_for(profile.accel_mps2) * (odo.t - self.hurry_t0))
+        end_speed = (self.max_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
+        return m.braking.pwm(ramp, (self.hurry_until_m - travelled) / r, speed,
+                             profile.decel_mps2 / r, end_speed=end_speed,
+                             brake_pwm=cfg.brake_pwm * profile.decel_mps2 / cfg.decel_mps2)
 
 
 @dataclass
@@ -476,6 +502,15 @@ class Motion:
         round the cell centre ``centre_m`` from its start, and ``then`` follows."""
         self.current.turn_m = centre_m - self.turn_size_m
         self.queue.extend((SmoothTurn(turn), then))
+
+    def hurry(self, until_m: float, pwm: int) -> None:
+        """The open-ended straight under way speeds up to ``pwm`` through a known run
+        and is back at its own speed by ``until_m`` from its start; a hurry under way
+        goes on to the new end."""
+        straight = self.current
+        if straight.hurry_pwm is None:
+            straight.hurry_t0 = self.odometry.t
+        straight.hurry_pwm, straight.hurry_until_m = pwm, until_m
 
     def stop_instead_of_turning(self, centre_m: float) -> None:
         """The straight under way stops at the cell centre ``centre_m`` from its start

@@ -17,7 +17,7 @@ from .hal import EXPLORE, RETURN
 from .motion import MotionStats, SmoothTurn, Spin, Straight
 from .odometry import Odometry
 from .strategies import Leg, legs, unproven_cells
-from .wallmap import UNREACHABLE, Cell, WallMap, straight_runs
+from .wallmap import UNREACHABLE, Cell, WallMap, step, straight_runs
 
 ARRIVED = "arrived"
 """What :meth:`Planner.next_direction` says when the leg's target is reached."""
@@ -115,6 +115,24 @@ class Planner:
             if self.flood[odo.cell[0]][odo.cell[1]] >= UNREACHABLE:
                 return None
             return self.walls.best_direction(odo.cell, odo.heading, self.flood, leg.optimistic)
+
+    def known_run(self) -> int:
+        """The cells ahead of the believed one that the plan goes straight on through,
+        each visited with every wall known and none a leg's target: nothing is left to
+        see in them, so the last decision's flood holds through them (a known cell is
+        never a proof's target: those lie beside unknown walls)."""
+        leg, flood, walls = self.leg, self.flood, self.walls
+        if leg is None or flood is None:
+            return 0
+        targets = set() if leg.target == "proof" else self._targets(leg)
+        cell, heading, run = self.odometry.cell, self.odometry.heading, 0
+        while True:
+            cell = step(cell, heading)
+            if (not walls.contains(cell) or cell not in walls.visited or cell in targets
+                    or not walls.known(cell)
+                    or walls.best_direction(cell, heading, flood, leg.optimistic) != heading):
+                return run
+            run += 1
 
     def _proof_reopened(self) -> bool:
         """On the way home from a proof, a wall seen otherwise than believed (a pass's

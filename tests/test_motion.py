@@ -287,3 +287,30 @@ def test_a_speedrun_straight_fits_its_heading_to_a_side_wall():
     believed_deg = math.degrees(odo.heading_error())  # anticlockwise of north, believed
     true_deg = math.degrees(mouse.yaw - math.pi / 2)
     assert abs(believed_deg - true_deg) < 1.0
+
+
+def test_a_hurried_straight_speeds_up_and_is_back_at_its_speed_where_told():
+    """``Motion.hurry``: through a known run the straight speeds up to the PWM asked, at
+    the speedrun's ramp, and brakes back to its own cruise by the mark; past it, it
+    cruises at its own speed. The speeds are the wheel speeds, against the motor
+    calibration's."""
+    layers = Layers(open_maze(1, 8))
+    config, mouse = layers.config, layers.mouse
+    per_pwm = config.geometry.wheel_radius_m / config.pwm_per_wheel_rad_s
+    cruise, fast = (70 - config.min_pwm) * per_pwm, (130 - config.min_pwm) * per_pwm
+    layers.motion.run(Straight(70, 600.0))
+    while mouse.y < 1.0 * CELL:
+        layers.step()
+    until_m = 4.5 * CELL  # from the straight's start, the first cell's centre
+    layers.motion.hurry(until_m, 130)
+    peak, at_mark = 0.0, None
+    while mouse.y < 6.0 * CELL:
+        layers.step()
+        speed = (mouse.w[0] + mouse.w[1]) / 2 * config.geometry.wheel_radius_m
+        peak = max(peak, speed)
+        if at_mark is None and mouse.y >= 0.5 * CELL + until_m:
+            at_mark = speed
+    assert peak > cruise + 0.5 * (fast - cruise)  # well above its own cruise
+    assert at_mark == pytest.approx(cruise, rel=0.15)  # the wheels lag the PWM a little
+    assert layers.motion.current.hurry_pwm is None
+    assert speed == pytest.approx(cruise, rel=0.05)

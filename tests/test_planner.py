@@ -233,3 +233,25 @@ def test_a_staircase_steps_are_driven_as_the_search_drives_them():
     longer = [(0, 0), (0, 1), (1, 1), (2, 1), (2, 2)]
     middle = [m for m in p.speedrun_moves(longer) if isinstance(m, Straight)][1]
     assert middle.by_heading and middle.max_pwm == 176
+
+
+def test_a_known_run_is_the_visited_cells_the_plan_goes_straight_through():
+    """A 1x6 corridor north to the goal at its end: the cells ahead count while each is
+    visited with every wall known and the flood goes on north through it; an unknown
+    wall, an unvisited cell or the leg's target ends the run."""
+    p, walls, odo = planner(maze_width=1, maze_height=6, goals=((0, 5),))
+    for y in range(6):
+        for d in range(4):
+            if walls.wall((0, y), d) is None:
+                walls.set_wall((0, y), d, True)
+    for y in range(6):
+        walls.set_wall((0, y), NORTH, y == 5)
+        if y < 5:
+            walls.visit((0, y))
+    assert p.next_direction() == NORTH
+    assert p.known_run() == 4  # (0, 1) to (0, 4); the goal (0, 5) is the leg's target
+    walls.set_wall((0, 3), NORTH, None)  # a wall doubted: nothing beyond is sure
+    assert p.known_run() == 2
+    walls.set_wall((0, 3), NORTH, False)
+    walls.visited.discard((0, 2))
+    assert p.known_run() == 1

@@ -326,3 +326,20 @@ def test_through_open_cells_the_posts_bring_the_mouse_back_towards_its_line(
     mission.run()
     assert abs(offsets[1]) > 0.015  # still well off at the first cell centre past the start's
     assert abs(offsets[6]) < 0.016, offsets
+
+
+def test_the_search_speed_through_known_runs_is_read_and_checked(tmp_path):
+    """``search_known_speed_mps``: [firmware]'s for the classic mouse, [halfsize]'s for
+    its own; a speed no faster than the search's leaves the search as it is, and a
+    value out of range names its file and line."""
+    path = tmp_path / "known.toml"
+    path.write_text("[firmware]\nsearch_known_speed_mps = 1.0\n")
+    config = load_config(path)
+    classic = config.firmware_for("classic")
+    assert classic.known_run_pwm() == classic.pwm_for_speed(1.0) > classic.base_pwm
+    assert config.firmware_for("halfsize").known_run_pwm() is None
+    path.write_text("[firmware]\nsearch_known_speed_mps = 0.05\n")
+    assert load_config(path).firmware_for("classic").known_run_pwm() is None
+    path.write_text("[firmware]\nbase_pwm = 70\nsearch_known_speed_mps = 0.0\n")
+    with pytest.raises(ConfigError, match=r"known.toml: line 3: .*search_known_speed_mps"):
+        load_config(path)
