@@ -156,13 +156,16 @@ class Straight:
 
     def shift_cells(self, odometry: Odometry, delta_m: float) -> None:
         """The cells lie ``delta_m`` further along the straight than the odometry put
-        them: its sense points, and its stop or turn, move with them."""
+        them: its sense points, its stop or turn and the end of its hurry move with
+        them."""
         odometry.move_along(-delta_m)
         self.next_sense_m += delta_m
         if self.stop_m is not None:
             self.stop_m += delta_m
         if self.turn_m is not None:
             self.turn_m += delta_m
+        if self.hurry_pwm is not None:
+            self.hurry_until_m += delta_m
 
     def drive(self, m: Motion, readings: Readings, dt: float) -> PWM | None:
         odo, cfg = m.odometry, m.config
