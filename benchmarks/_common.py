@@ -11,6 +11,7 @@ import platform
 import re
 import statistics
 import time
+from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -124,6 +125,16 @@ def run_kept(files: list[Path], config, seed: int, jobs: int, store_name: str, l
     with bar:
         new = iter(batch.run_batch(todo, config, seed=seed, jobs=jobs, progress=progress))
         return [kept[f] if f in kept else next(new) for f in files]
+
+
+def failure_reasons(reports: list[dict]) -> str:
+    """The commonest failures, shortened to their kind."""
+    kinds = Counter()
+    for r in reports:
+        if not r["success"]:
+            reason = (r.get("failure") or "speedrun off the goal").split(" (")[0]
+            kinds[reason.split(" reached")[0]] += 1
+    return "; ".join(f"{k} ({n})" for k, n in kinds.most_common(3)) or "-"
 
 
 def write_section(name: str, body: str) -> None:

@@ -28,7 +28,6 @@ import dataclasses
 import json
 import os
 import sys
-from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -36,6 +35,7 @@ from _common import (  # noqa: E402
     BENCHMARKS,
     OUT,
     SAMPLES,
+    failure_reasons,
     machine,
     maze_sample,
     run_kept,
@@ -153,16 +153,6 @@ def config_for(changes: dict) -> MissionConfig:
     sim_changes = dict(changes.get("sim", {}))
     tof = dataclasses.replace(base.sim.tof, **changes.get("tof", {}))
     return dataclasses.replace(base, sim=dataclasses.replace(base.sim, tof=tof, **sim_changes))
-
-
-def failure_reasons(reports: list[dict]) -> str:
-    """The commonest failures, shortened to their kind."""
-    kinds = Counter()
-    for r in reports:
-        if not r["success"]:
-            reason = (r.get("failure") or "speedrun off the goal").split(" (")[0]
-            kinds[reason.split(" reached")[0]] += 1
-    return "; ".join(f"{k} ({n})" for k, n in kinds.most_common(3)) or "-"
 
 
 def run_setting(name: str, changes: dict, seed: int, files: list[Path], jobs: int,
