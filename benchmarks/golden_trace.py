@@ -47,14 +47,14 @@ SECONDS = 400.0
 
 
 def kinematic_trace(job: tuple[int, int, int, str, str]) -> tuple[str, str]:
-    from kinematic import KinematicMouse, geometry
+    from kinematic import KinematicMouse, firmware_config
 
-    from controllers.firmware import FirmwareConfig, MouseFirmware
+    from controllers.firmware import MouseFirmware
 
     seed, width, height, strategy, turns = job
     maze = mazegen.generate(seed, width, height)
-    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze), strategy=strategy,
-                                            **KINEMATIC_CONFIGS[turns]))
+    firmware = MouseFirmware(firmware_config(maze, strategy=strategy,
+                                             **KINEMATIC_CONFIGS[turns]))
     mouse = KinematicMouse(maze)
     readings = mouse.readings()
     digest = hashlib.sha256()

@@ -40,7 +40,7 @@ PWM = tuple[int, int]
 class MotorBalance:
     """Each motor's counts per PWM-second above ``dead_band_pwm``, and the duty trim."""
 
-    def __init__(self, dead_band_pwm: int):
+    def __init__(self, dead_band_pwm: float):
         self.dead_band_pwm = dead_band_pwm
         self.sample_s = 0.0
         """Cruise time summed so far (s)."""

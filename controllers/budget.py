@@ -71,7 +71,7 @@ class TimeBudget:
         accel = cfg.pwm_rate_for(profile.accel_mps2) * per_pwm
         search_accel = cfg.accel_pwm_per_s * per_pwm  # a staircase's steps
         smooth = self.turn_size_m > 0
-        corner = (self.race_turn_pwm - cfg.min_pwm) * per_pwm if smooth else 0.0
+        corner = (self.race_turn_pwm - cfg.speed_offset_pwm) * per_pwm if smooth else 0.0
         turn_s = stats.longest_arc_s if smooth else stats.longest_spin_s
         total = turn_s * (len(runs) - 1) + SPEEDRUN_SETTLE_S * len(runs)  # corners, settling
         if runs[0][0] != g.start_heading:
@@ -86,7 +86,7 @@ class TimeBudget:
                 open_cells = self.walls.open_stretch(path[at], direction, cells)
                 cruise_pwm, ramp, decel = (cfg.speedrun_cruise_pwm(open_cells), accel,
                                            profile.decel_mps2)
-            cruise = (cruise_pwm - cfg.min_pwm) * per_pwm
+            cruise = (cruise_pwm - cfg.speed_offset_pwm) * per_pwm
             total += trapezoid_s(distance, 0.0 if first else corner, 0.0 if last else corner,
                                  cruise, ramp, decel)
             at += cells

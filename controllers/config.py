@@ -254,9 +254,6 @@ STOPPED_WHEEL_RAD_S = 1.0
 """Wheel speed below which a wheel on its mark counts as stopped."""
 SETTLE_S = 0.02
 """A move ends once the encoders have stood still this long."""
-MOTOR_LAG_S = 0.06
-"""About the time the wheels take to follow a PWM step: a smooth turn's feedforward
-looks this far ahead."""
 ARC_KD_S = 0.05
 """A smooth turn's heading-rate gain, relative to its heading gain (seconds)."""
 ARC_SETTLED_DEG = 1.5
@@ -288,14 +285,14 @@ BUDGET_SPARE_S = 10.0
 """Seconds kept in hand when the return and the speedrun are budgeted."""
 FIRST_SPIN_GUESS_S = 1.0
 """An in-place turn's time before the first one has been timed (s)."""
-SPEEDRUN_TOP_SPEED_SHARE = 0.6
+SPEEDRUN_TOP_SPEED_SHARE = 0.68
 """The speedrun cruises at this share of the mouse's top speed (Geometry.top_speed_mps):
 the rest is headroom for the PIDs to steer with, and for a battery that sags under load
 (the contest world's 0.3 Ohm: some tenths of a volt of 7.4 under a hard start). The
 wall centering sets it: its side rangings come every 25 ms, 34 mm apart at 1.35 m/s, so
 it lags further behind the wall the faster the mouse goes (japan2016-ef, contest world,
-seed 1: at 75% a heading 7 degrees off out of a turn took the mouse into the wall along
-a straight at 1.35 m/s; at 60%, 1.1 m/s, it raced)."""
+seed 1: at 1.35 m/s a heading 7 degrees off out of a turn took the mouse into the wall
+along a straight; at 1.07 m/s, 68%, it raced)."""
 SPEEDRUN_GRIP_SHARE = 0.2
 """The speedrun accelerates and brakes at this share of what the tyres hold
 (Geometry.traction_mps2, on the nominal floor). The PWM ramp leads the wheels by the
@@ -395,6 +392,13 @@ class Geometry:
     traction_mps2: float = 13.2
     """What the tyres hold: the friction's share of the weight on them times g, the
     acceleration at which they begin to slip."""
+    motor_lag_s: float = 0.094
+    """How far behind its PWM's steady speed the mouse's speed follows (s): the time
+    constant of its response to a PWM step, driven straight."""
+    turn_lag_s: float = 0.081
+    """The same for its turning, the wheels' difference (s): less than driven straight
+    where the mouse's yaw inertia is the smaller load at the tyres. A smooth turn's
+    feedforward looks this far ahead."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -432,8 +436,14 @@ class FirmwareConfig:
     """Deceleration before a stop (m/s²), gentle enough that braking does not skid."""
     turn_decel_rad_s2: float = 40.0
     """Angular deceleration at the end of a turn (rad/s²)."""
-    pwm_per_wheel_rad_s: float = 2.6
-    """Motor calibration: PWM per rad/s of steady wheel speed (above min_pwm)."""
+    pwm_per_wheel_rad_s: float = 2.49
+    """Motor calibration: PWM per rad/s of steady wheel speed (above
+    ``speed_offset_pwm``)."""
+    speed_offset_pwm: float = 9.0
+    """Motor calibration: the PWM at which the steady-speed line meets zero speed, the
+    gearbox's running drag. Below ``min_pwm``: a start from rest needs more. Both
+    figures are a line fitted through the wheel speeds ``drive`` measures at steady
+    PWMs (tests/test_speed_limits.py)."""
     speed_kp: float = 4.0
     """PWM per rad/s of wheel speed below or above the braking curve."""
     brake_pwm: float = 35.0
@@ -488,6 +498,9 @@ class FirmwareConfig:
                             if getattr(self, name) is not None})
         if self.min_pwm >= min(self.base_pwm, self.turn_pwm, self.search_turn_pwm):
             raise ValueError("min_pwm must be below base_pwm, turn_pwm and search_turn_pwm")
+        if not 0 <= self.speed_offset_pwm <= self.min_pwm:
+            raise ValueError(f"speed_offset_pwm must be within 0..min_pwm ({self.min_pwm}), "
+                             f"not {self.speed_offset_pwm}")
         check_ranges(self, {
             **RATE_LIMITS, "decel_mps2": (0.01, 100.0), "pwm_per_wheel_rad_s": (0.01, 100.0),
             "max_steer_deg": (0.1, 90.0), "sense_offset_cells": (0.0, 0.499),
@@ -556,7 +569,11 @@ class FirmwareConfig:
         """The PWM that cruises at ``speed_mps`` by the motor calibration (at most full
         PWM)."""
         wheel_rad_s = speed_mps / self.geometry.wheel_radius_m
-        return min(PWM_MAX, round(self.min_pwm + self.pwm_per_wheel_rad_s * wheel_rad_s))
+        return min(PWM_MAX, round(self.speed_offset_pwm + self.pwm_per_wheel_rad_s * wheel_rad_s))
+
+    def wheel_speed_at(self, pwm: float) -> float:
+        """The steady wheel speed (rad/s) ``pwm`` drives by the motor calibration."""
+        return (pwm - self.speed_offset_pwm) / self.pwm_per_wheel_rad_s
 
     def pwm_rate_for(self, accel_mps2: float) -> float:
         """The PWM ramp (per second) that accelerates at ``accel_mps2`` by the motor

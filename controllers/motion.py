@@ -37,7 +37,6 @@ from .config import (
     CRUISE_AVERAGING,
     CRUISE_RAMP_FACTOR,
     FIRST_SPIN_GUESS_S,
-    MOTOR_LAG_S,
     OPEN_ENDED_RAD,
     RATE_WINDOW_SAMPLES,
     SETTLE_S,
@@ -64,7 +63,8 @@ class MotionStats:
     longest_arc_s: float = 0.0
     """The longest smooth turn so far (s)."""
     cruise_rad_s_per_pwm: float = 0.0
-    """Wheel speed per PWM above min_pwm, measured cruising at the DRIVE base PWM."""
+    """Wheel speed per PWM above speed_offset_pwm, measured cruising at the DRIVE base
+    PWM."""
     cruise_samples: int = 0
 
     def time_spin(self, seconds: float) -> None:
@@ -184,7 +184,7 @@ class Straight:
                     and odo.t - self.t0
                     > CRUISE_RAMP_FACTOR * (cfg.base_pwm - cfg.min_pwm) / self.accel)
         if cruising and self.stop_m is None and self.turn_m is None:
-            m.stats.sample_cruise(speed / (cfg.base_pwm - cfg.min_pwm))
+            m.stats.sample_cruise(speed / (cfg.base_pwm - cfg.speed_offset_pwm))
             m.cruising = travelled >= m.balance_settle_m
         decel, brake = cfg.decel_mps2 / r, None
         if self.decel_mps2 is not None:  # the braking torque, so the PWM below the EMF, scales
@@ -192,7 +192,7 @@ class Straight:
         turn_pwm = cfg.search_turn_pwm if self.turn_pwm is None else self.turn_pwm
         if self.turn_m is not None and self.max_pwm > turn_pwm:
             # brake to the smooth turn's speed by where it begins
-            end_speed = (turn_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
+            end_speed = cfg.wheel_speed_at(turn_pwm)
             base = min(base, m.braking.pwm(base, (self.turn_m - travelled) / r, speed,
                                            decel, end_speed=end_speed, brake_pwm=brake))
         if self.stop_m is not None:
@@ -219,7 +219,7 @@ class Straight:
         profile = cfg.speedrun_profile()
         ramp = min(self.hurry_pwm, cfg.min_pwm + self.accel * (odo.t - self.t0),
                    self.max_pwm + cfg.pwm_rate_for(profile.accel_mps2) * (odo.t - self.hurry_t0))
-        end_speed = (self.max_pwm - cfg.min_pwm) / cfg.pwm_per_wheel_rad_s
+        end_speed = cfg.wheel_speed_at(self.max_pwm)
         return m.braking.pwm(ramp, (self.hurry_until_m - travelled) / r, speed,
                              profile.decel_mps2 / r, end_speed=end_speed,
                              brake_pwm=cfg.brake_pwm * profile.decel_mps2 / cfg.decel_mps2)
@@ -277,7 +277,7 @@ class SmoothTurn:
             m.stats.longest_arc_s = max(m.stats.longest_arc_s, odo.t - self.t0)
             self.handover_pwm = self.pwm
             return None
-        curvature = profile.curvature(travelled + speed * MOTOR_LAG_S)
+        curvature = profile.curvature(travelled + speed * cfg.geometry.turn_lag_s)
         differential = speed / r * curvature * cfg.geometry.track_m / 2  # wheel rad/s
         counts = 2 * odo.counts_per_rad  # count difference per radian
         steer = self.direction * (cfg.pwm_per_wheel_rad_s * differential
@@ -448,7 +448,7 @@ class Motion:
         self.turn_size_m = config.search_turn_radius_cells * g.cell_m
         self.arc_profile = ArcProfile(self.turn_size_m) if self.turn_size_m else None
         """The smooth quarter turn's profile; None when turns are in place."""
-        self.turn_speed = (config.search_turn_pwm - config.min_pwm) / config.pwm_per_wheel_rad_s
+        self.turn_speed = config.wheel_speed_at(config.search_turn_pwm)
         """Wheel speed (rad/s) a search's smooth turn is entered at."""
         self.race_turn_pwm = config.speedrun_turn_pwm(
             self.arc_profile.peak_curvature if self.arc_profile else 0.0)
@@ -458,15 +458,16 @@ class Motion:
                            if self.arc_profile and self.turn_speed > 0 else math.inf)
         """A smooth turn under way this long is held (ARC_HELD_FACTOR)."""
         self.braking = BrakingCurve(
-            min_pwm=config.min_pwm, pwm_per_rad_s=config.pwm_per_wheel_rad_s,
+            offset_pwm=config.speed_offset_pwm, pwm_per_rad_s=config.pwm_per_wheel_rad_s,
             speed_kp=config.speed_kp, brake_pwm=config.brake_pwm,
             tolerance_rad=STOP_TOLERANCE_M / g.wheel_radius_m,
-            stopped_rad_s=STOPPED_WHEEL_RAD_S)
+            stopped_rad_s=STOPPED_WHEEL_RAD_S, lag_s=g.motor_lag_s)
         self.speed_window = RateWindow(RATE_WINDOW_SAMPLES)
         self.yaw_window = RateWindow(RATE_WINDOW_SAMPLES)
         self._counts_per_rev = g.counts_per_wheel_rev
         self.stats = MotionStats()
-        self.balance = MotorBalance(config.min_pwm) if config.learn_motor_balance else None
+        self.balance = (MotorBalance(config.speed_offset_pwm) if config.learn_motor_balance
+                        else None)
         self.cruising = False
         """This period's move is a search straight cruising, settled: its counts measure
         the motors."""

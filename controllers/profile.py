@@ -76,15 +76,22 @@ class BrakingCurve:
     """PWM that brings a wheel to rest on a mark, or down to a speed there.
 
     Tracks the braking curve ``w = sqrt(w_end² + 2 a d)``: feedforward from the
-    motor calibration (``min_pwm`` dead band plus ``pwm_per_rad_s`` per rad/s) and
+    motor calibration (``offset_pwm`` plus ``pwm_per_rad_s`` per rad/s) and
     speed feedback (``speed_kp``), so that the mouse brakes actively instead of
     coasting on the motors' back-EMF, and corrects an overshoot backwards. Never
     more than ``brake_pwm`` below the back-EMF: beyond that the wheels lock and
-    skid, and the encoders stop counting distance."""
+    skid, and the encoders stop counting distance.
 
-    def __init__(self, *, min_pwm: float, pwm_per_rad_s: float, speed_kp: float,
-                 brake_pwm: float, tolerance_rad: float, stopped_rad_s: float):
-        self.min_pwm, self.pwm_per_rad_s = min_pwm, pwm_per_rad_s
+    Along the curve the wheels decelerate, which the steady-speed calibration alone
+    does not ask of them: a wheel follows its PWM's steady speed ``lag_s`` behind, so
+    the feedforward aims that much lower (``lag_s`` times the curve's deceleration).
+    Without it the speed feedback alone pulls the wheel down, a steady error behind
+    the curve: the classic mouse entered its turns 0.08 m/s (20%) fast at 2.64 m/s²."""
+
+    def __init__(self, *, offset_pwm: float, pwm_per_rad_s: float, speed_kp: float,
+                 brake_pwm: float, tolerance_rad: float, stopped_rad_s: float,
+                 lag_s: float = 0.0):
+        self.offset_pwm, self.pwm_per_rad_s, self.lag_s = offset_pwm, pwm_per_rad_s, lag_s
         self.speed_kp, self.brake_pwm = speed_kp, brake_pwm
         self.tolerance_rad, self.stopped_rad_s = tolerance_rad, stopped_rad_s
 
@@ -94,14 +101,17 @@ class BrakingCurve:
         (rad/s), braking at ``decel_rad_s2`` to ``end_speed``; None once stopped on the
         mark (never when an end speed is asked for). ``brake_pwm``: this braking's own
         limit below the back-EMF (a harder braking needs more), else the curve's."""
+        lead = self.lag_s * decel_rad_s2  # the steady speed the wheel lags by on the curve
         if end_speed:
             allowed = math.sqrt(end_speed ** 2 + 2 * decel_rad_s2 * max(0.0, remaining_rad))
+            aimed = max(0.0, allowed - lead) if remaining_rad > 0 else allowed
         elif abs(remaining_rad) <= self.tolerance_rad and abs(speed) < self.stopped_rad_s:
             return None
         else:
             allowed = math.copysign(math.sqrt(2 * decel_rad_s2 * abs(remaining_rad)),
                                     remaining_rad)
-        pwm = (math.copysign(self.min_pwm, allowed) + self.pwm_per_rad_s * allowed
+            aimed = math.copysign(max(0.0, abs(allowed) - lead), allowed)
+        pwm = (math.copysign(self.offset_pwm, allowed) + self.pwm_per_rad_s * aimed
                + self.speed_kp * (allowed - speed))
         emf = self.pwm_per_rad_s * speed
         brake = self.brake_pwm if brake_pwm is None else brake_pwm

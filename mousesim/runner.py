@@ -161,6 +161,8 @@ def geometry_for(sim: Simulator, maze: Maze, contest_time_s: float = 600.0) -> G
         side_ranging_s=sim.config.tof.part("left").update_period_s,
         has_gyro=sim.gyro is not None,
         top_speed_mps=top_wheel_rad_s * wheel_radius, traction_mps2=traction,
+        motor_lag_s=sim.motor_lag_s(),
+        turn_lag_s=sim.turn_lag_s(),
     )
 
 

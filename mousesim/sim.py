@@ -711,6 +711,51 @@ class Simulator:
         return PointMass(top_speed_mps=top, push_mps2=push / mass,
                          traction_mps2=grip * self._tyre_load_share() * gravity)
 
+    def motor_lag_s(self) -> float:
+        """The time constant (s) of the mouse's speed driven straight after a PWM step,
+        as a builder measures it: at each wheel the inertia it turns (its own, its
+        motor's rotor through the gearbox, half the mouse's mass at the tyre) over the
+        damping the motor's back-EMF and the joint put on it."""
+        mass = float(self.model.body_subtreemass[self.model.body("mouse").id])
+        return self._wheel_lag_s(lambda radius: mass / 2 * radius ** 2)
+
+    def turn_lag_s(self) -> float:
+        """The same for the wheels' difference, turning: the mouse's yaw inertia about
+        the middle of its axle, in place of its mass, at each tyre (a wheel moving
+        ``v`` turns the mouse at ``2 v / track``)."""
+        m, d = self.model, self.data
+        root = m.body("mouse").id
+        axle = (d.xpos[self._wheel_body(0)] + d.xpos[self._wheel_body(1)]) / 2
+        yaw = 0.0
+        for body in range(m.nbody):
+            if m.body_rootid[body] != root:
+                continue
+            frame = d.ximat[body].reshape(3, 3)
+            own = (frame @ np.diag(m.body_inertia[body]) @ frame.T)[2, 2]
+            dx, dy = (d.xipos[body] - axle)[:2]
+            yaw += float(own) + float(m.body_mass[body]) * (dx * dx + dy * dy)
+        return self._wheel_lag_s(lambda radius: 2 * yaw * radius ** 2 / self.track ** 2)
+
+    def _wheel_body(self, side: int) -> int:
+        return int(self.model.jnt_bodyid[self.model.dof_jntid[self._wheel_dof[side]]])
+
+    def _wheel_lag_s(self, load_inertia) -> float:
+        """Each wheel's inertia (its own, its rotor's through the gearbox, and
+        ``load_inertia(radius)``, the mouse's share at the tyre) over the
+        damping of its motor's back-EMF and its joint, the two wheels' mean (s)."""
+        m = self.model
+        lags = []
+        for side in (0, 1):
+            dof, actuator = self._wheel_dof[side], self._actuators[side]
+            radius = float(m.geom(self._wheel_geoms[side]).size[0])
+            wheel = self._wheel_body(side)
+            inertia = (float(m.dof_armature[dof]) + float(max(m.body_inertia[wheel]))
+                       + load_inertia(radius))
+            r_ohm, k = m.actuator_gainprm[actuator, 0], m.actuator_gainprm[actuator, 1]
+            damping = (k * m.actuator_gear[actuator, 0]) ** 2 / r_ohm + m.dof_damping[dof]
+            lags.append(inertia / float(damping))
+        return sum(lags) / 2
+
     def drivetrain(self) -> Drivetrain:
         """The left motor's constants as built, and what a straight loads each wheel with
         (mousesim.calibrate)."""

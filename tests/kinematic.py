@@ -14,6 +14,9 @@ WHEEL_R, TRACK, COUNTS_PER_REV = 0.016, 0.074, 240
 FRONT_X, SIDE_X, SIDE_Y = 0.060, 0.034, 0.028
 PWM_PER_RAD_S, DEAD_BAND, LAG_S = 2.6, 22, 0.04
 OUT_OF_RANGE = (8190, 255)
+CALIBRATION = {"speed_offset_pwm": DEAD_BAND, "pwm_per_wheel_rad_s": PWM_PER_RAD_S}
+"""This mouse's motor calibration, for the firmware that drives it: its motors are its
+own, not the model's (whose line tests/test_speed_limits.py measures)."""
 
 
 class KinematicMouse:
@@ -113,4 +116,13 @@ def geometry(maze):
     return Geometry(maze_width=maze.width, maze_height=maze.height, start=maze.start,
                     goals=maze.goals, cell_m=CELL, wall_thickness_m=WALL, wheel_radius_m=WHEEL_R,
                     track_m=TRACK, counts_per_wheel_rev=COUNTS_PER_REV, front_sensor_x_m=FRONT_X,
-                    side_sensor_x_m=SIDE_X, side_sensor_y_m=SIDE_Y)
+                    side_sensor_x_m=SIDE_X, side_sensor_y_m=SIDE_Y, motor_lag_s=LAG_S,
+                    turn_lag_s=LAG_S)
+
+
+def firmware_config(maze, **changes):
+    """The firmware's config for this mouse on ``maze``: its geometry and its motor
+    calibration, with ``changes`` (a ``geometry`` among them replacing its own)."""
+    from controllers.firmware import FirmwareConfig
+
+    return FirmwareConfig(**{"geometry": geometry(maze), **CALIBRATION, **changes})

@@ -40,7 +40,7 @@ def test_the_balance_measures_mismatched_motors_and_the_trim_drives_them_alike(f
     expected = [r / (sum(rates) / 2) for r in rates]
     assert balance.gains == pytest.approx(expected, abs=0.005)
     # the duties the PIDs ask alike now drive the wheels alike, within a duty count's
-    # rounding on each wheel (half a count in the 48 above the dead band: 1% a wheel)
+    # rounding on each wheel (half a count in the 61 above the dead band: under 1% a wheel)
     left, right = balance.command((70, 70), layers.odometry.encoders, layers.odometry.t,
                                   cruising=False)
     untrimmed = [steady_wheel_speed(f, 70) for f in factors]
@@ -84,10 +84,12 @@ def test_the_trim_waits_for_enough_cruising_and_samples_only_cruising():
     gains = (23 / 21.5, 20 / 21.5)
     assert balance.gains == pytest.approx(gains, abs=0.002)
     left, right = balance.command((70, 70), (0, 0), 0.0, cruising=False)
-    assert (left, right) == (round(DEAD_BAND + 48 / balance.gains[0]),
-                             round(DEAD_BAND + 48 / balance.gains[1]))
+    above = 70 - DEAD_BAND
+    assert (left, right) == (round(DEAD_BAND + above / balance.gains[0]),
+                             round(DEAD_BAND + above / balance.gains[1]))
     # the trim keeps the sign, and leaves a duty within the dead band alone
-    assert balance.command((-70, DEAD_BAND - 5), (0, 0), 0.0, cruising=False) == (-left, 17)
+    assert balance.command((-70, DEAD_BAND - 5), (0, 0), 0.0, cruising=False) == (
+        -left, DEAD_BAND - 5)
 
 
 def test_a_blocked_wheel_is_not_trimmed_beyond_the_limit():

@@ -2,9 +2,8 @@
 firmware's own missions on the kinematic mouse and against the maze's shortest path."""
 
 import pytest
-from kinematic import KinematicMouse, geometry
+from kinematic import KinematicMouse, firmware_config
 
-from controllers.config import FirmwareConfig
 from controllers.firmware import MouseFirmware
 from controllers.hal import WAIT
 from controllers.strategies import STRATEGIES
@@ -18,7 +17,7 @@ LOOPS = mazegen.GeneratorConfig(loops=0.3)
 def firmware_search_moves(maze, strategy: str, seconds: float = 400.0) -> int:
     """The firmware's cell moves up to the end of its search (waiting at the start) on
     the kinematic mouse, whose readings are geometry's."""
-    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze), strategy=strategy))
+    firmware = MouseFirmware(firmware_config(maze, strategy=strategy))
     mouse = KinematicMouse(maze)
     readings = mouse.readings()
     for _ in range(round(seconds / mouse.dt)):

@@ -8,7 +8,7 @@ import random
 from pathlib import Path
 
 import pytest
-from kinematic import CELL, COUNTS_PER_REV, OUT_OF_RANGE, KinematicMouse, geometry
+from kinematic import CELL, COUNTS_PER_REV, OUT_OF_RANGE, KinematicMouse, firmware_config, geometry
 
 from controllers.config import CHECK_MIN_PERIODS, STALL_S, FirmwareConfig
 from controllers.firmware import (
@@ -33,7 +33,7 @@ from mousesim.maze import Maze
 
 
 def firmware_for(maze, **changes) -> MouseFirmware:
-    return MouseFirmware(FirmwareConfig(geometry=geometry(maze), **changes))
+    return MouseFirmware(firmware_config(maze, **changes))
 
 
 class FaultyRangingMouse(KinematicMouse):
@@ -301,7 +301,7 @@ def test_proof_gives_way_when_the_contest_time_runs_short():
 
     def mission(contest_time_s):
         geo = dataclasses.replace(geometry(maze), contest_time_s=contest_time_s)
-        firmware = MouseFirmware(FirmwareConfig(geometry=geo))
+        firmware = MouseFirmware(firmware_config(maze, geometry=geo))
         mouse, _, cells = fly(maze, firmware, seconds=900)
         t = firmware.telemetry()
         assert t.phase == DONE and cells[-1] in maze.goals
@@ -363,7 +363,7 @@ def test_a_stop_before_a_known_front_wall_is_placed_by_the_front_sensor(radius_e
     maze = Maze.from_cell_walls(2, 2, walls, start=(0, 0), goals=((1, 1),))
     geo = geometry(maze)
     geo = dataclasses.replace(geo, wheel_radius_m=geo.wheel_radius_m * radius_error)
-    firmware = MouseFirmware(FirmwareConfig(geometry=geo, search_turn_radius_cells=0.0))
+    firmware = MouseFirmware(firmware_config(maze, geometry=geo, search_turn_radius_cells=0.0))
     mouse = KinematicMouse(maze)
     readings, stopped_at = mouse.readings(), None
     while mouse.t < 10 and stopped_at is None:
@@ -386,7 +386,7 @@ def test_a_smooth_turn_before_a_known_wall_starts_where_the_front_rangings_put_i
     def walls(c, d):
         return (c, d) not in {((0, 0), NORTH), ((0, 1), SOUTH), ((0, 1), EAST), ((1, 1), WEST)}
     maze = Maze.from_cell_walls(2, 2, walls, start=(0, 0), goals=((1, 1),))
-    config = FirmwareConfig(geometry=geometry(maze))
+    config = firmware_config(maze)
     firmware, mouse = MouseFirmware(config), KinematicMouse(maze)
     readings, last_front, misread, turn_starts_y = mouse.readings(), None, False, None
     while mouse.t < 10 and turn_starts_y is None:
@@ -1334,7 +1334,7 @@ def test_a_staircase_is_raced_on_its_walls_whatever_the_turns_leave_of_the_headi
     the speedrun's ramps, as its longer straights are, it was 46 mm off on a step."""
     cells = staircase(7)
     maze = corridor_maze(cells)
-    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze)))
+    firmware = MouseFirmware(firmware_config(maze))
     mouse = SlippingTurns(maze, slip=0.003)
     readings, worst = mouse.readings(), 0.0
     steps = set(cells[2:-2])  # the first run and the last are straights of the speedrun's own

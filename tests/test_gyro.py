@@ -7,9 +7,9 @@ import statistics
 
 import pytest
 from helpers import open_maze
-from kinematic import geometry
+from kinematic import firmware_config, geometry
 
-from controllers.config import GYRO_CALIBRATION_S, GYRO_STILL_S, FirmwareConfig
+from controllers.config import GYRO_CALIBRATION_S, GYRO_STILL_S
 from controllers.firmware import MouseFirmware
 from controllers.hal import Command, Readings
 from controllers.odometry import GyroRate, Odometry
@@ -110,8 +110,8 @@ def test_spun_six_turns_the_gyros_heading_holds_where_the_encoders_drift():
 
 def test_with_a_gyro_the_firmware_stands_still_at_power_on():
     maze = mazegen.generate(2, 6, 6)
-    firmware = MouseFirmware(FirmwareConfig(
-        geometry=dataclasses.replace(geometry(maze), has_gyro=True)))
+    firmware = MouseFirmware(firmware_config(
+        maze, geometry=dataclasses.replace(geometry(maze), has_gyro=True)))
     commands = [firmware.loop(Readings(t_ms=t, tof_mm={"front": 300, "left": 56, "right": 56},
                                        encoders=(0, 0), gyro_mdps=140))
                 for t in range(0, round(1000 * GYRO_CALIBRATION_S) + 40, 2)]

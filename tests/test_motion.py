@@ -5,7 +5,7 @@ import math
 
 import pytest
 from helpers import open_maze
-from kinematic import CELL, TRACK, KinematicMouse, geometry
+from kinematic import CELL, TRACK, KinematicMouse, firmware_config
 
 from controllers.config import ARC_HELD_FACTOR, ARC_MAX_LENGTHS, BACK_OFF_MAX_S, FirmwareConfig
 from controllers.hal import Command
@@ -19,7 +19,7 @@ class Layers:
     """The layers below the planner, driven from the kinematic mouse's readings."""
 
     def __init__(self, maze, **config):
-        self.config = FirmwareConfig(geometry=geometry(maze), **config)
+        self.config = firmware_config(maze, **config)
         self.mouse = KinematicMouse(maze)
         self.odometry = Odometry(self.config.geometry)
         self.sensing = WallSensing(self.config)
@@ -117,7 +117,7 @@ def test_a_speedrun_turn_is_entered_at_the_speed_of_its_lateral_acceleration(lat
             entered = (layers.mouse.w[0] + layers.mouse.w[1]) / 2 * config.geometry.wheel_radius_m
         layers.step()
     per_pwm = config.geometry.wheel_radius_m / config.pwm_per_wheel_rad_s
-    asked = (turn_pwm - config.min_pwm) * per_pwm
+    asked = config.wheel_speed_at(turn_pwm) * config.geometry.wheel_radius_m
     if lateral_mps2 is None:
         assert turn_pwm == config.search_turn_pwm
     else:  # within a PWM count of the speed that turns at that lateral acceleration
@@ -143,8 +143,7 @@ def test_a_smooth_turn_that_goes_on_far_longer_than_a_turn_takes_is_held():
                     Straight(70, 600.0, end_m=CELL))
     free.run_until_idle()
     motion, config = free.motion, free.config
-    turn_speed_mps = ((config.search_turn_pwm - config.min_pwm) / config.pwm_per_wheel_rad_s
-                      * config.geometry.wheel_radius_m)
+    turn_speed_mps = config.wheel_speed_at(config.search_turn_pwm) * config.geometry.wheel_radius_m
     held_s = ARC_HELD_FACTOR * ARC_MAX_LENGTHS * motion.arc_profile.length_m / turn_speed_mps
     assert motion.arc_held_s == pytest.approx(held_s)
     assert 0 < motion.stats.longest_arc_s < held_s / ARC_HELD_FACTOR
@@ -296,8 +295,8 @@ def test_a_hurried_straight_speeds_up_and_is_back_at_its_speed_where_told():
     calibration's."""
     layers = Layers(open_maze(1, 8))
     config, mouse = layers.config, layers.mouse
-    per_pwm = config.geometry.wheel_radius_m / config.pwm_per_wheel_rad_s
-    cruise, fast = (70 - config.min_pwm) * per_pwm, (130 - config.min_pwm) * per_pwm
+    r = config.geometry.wheel_radius_m
+    cruise, fast = config.wheel_speed_at(70) * r, config.wheel_speed_at(130) * r
     layers.motion.run(Straight(70, 600.0))
     while mouse.y < 1.0 * CELL:
         layers.step()

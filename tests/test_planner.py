@@ -3,7 +3,7 @@
 import math
 
 import pytest
-from kinematic import KinematicMouse, geometry
+from kinematic import KinematicMouse, firmware_config
 
 from controllers.budget import TimeBudget
 from controllers.config import FirmwareConfig, Geometry
@@ -76,15 +76,15 @@ def test_the_speedrun_is_straights_into_smooth_turns():
     assert first.end_m == pytest.approx(2 * 0.18) and first.into_turn and not first.search
     assert turn.turn == 1  # right, from north to east
     assert last.end_m == pytest.approx(0.18) and not last.into_turn
-    # cruising at 60% of the 1.58 m/s top speed on 16 mm wheels: 59.3 rad/s, at 2.6 PWM
-    # per rad/s above the 22 of the dead band; ramping and braking at a fifth of the
-    # tyres' 13.2 m/s²
-    assert first.max_pwm == round(22 + 2.6 * 0.6 * 1.58 / 0.016) == 176
-    assert first.accel == pytest.approx(2.6 * 0.2 * 13.2 / 0.016)
+    # cruising at 68% of the 1.58 m/s top speed on 16 mm wheels: 67.2 rad/s, at 2.49 PWM
+    # per rad/s above the speed line's 9; ramping and braking at a fifth of the tyres'
+    # 13.2 m/s²
+    assert first.max_pwm == round(9 + 2.49 * 0.68 * 1.58 / 0.016) == 176
+    assert first.accel == pytest.approx(2.49 * 0.2 * 13.2 / 0.016)
     assert first.decel_mps2 == last.decel_mps2 == pytest.approx(0.2 * 13.2)
     p, _, _ = planner(top_speed_mps=1.0, traction_mps2=6.0)  # another mouse's limits
     slower = p.speedrun_moves(L_PATH)[0]
-    assert slower.max_pwm == round(22 + 2.6 * 0.6 * 1.0 / 0.016)
+    assert slower.max_pwm == round(9 + 2.49 * 0.68 * 1.0 / 0.016)
     assert slower.decel_mps2 == pytest.approx(0.2 * 6.0)
 
 
@@ -94,7 +94,7 @@ def test_speedrun_speeds_set_in_si_units_are_driven_as_set():
     profile = config.speedrun_profile()
     assert (profile.cruise_mps, profile.accel_mps2, profile.decel_mps2) == (2.0, 3.0, 4.0)
     assert config.pwm_for_speed(2.0) == 255  # beyond full PWM: full PWM
-    assert config.pwm_for_speed(0.5) == round(22 + 2.6 * 0.5 / 0.016)
+    assert config.pwm_for_speed(0.5) == round(9 + 2.49 * 0.5 / 0.016)
     with pytest.raises(ValueError, match="speedrun_speed_mps"):
         FirmwareConfig(speedrun_speed_mps=0.0)
 
@@ -142,7 +142,7 @@ def test_the_budget_gives_way_only_near_the_contest_time():
 
 def test_the_speedrun_turns_smoothly_and_the_budget_prices_it_long():
     maze = mazegen.generate(7, 6, 6)
-    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze)))
+    firmware = MouseFirmware(firmware_config(maze))
     mouse = KinematicMouse(maze)
     readings = mouse.readings()
     race_start, estimate, slowest_turning = None, None, math.inf

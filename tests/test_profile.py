@@ -52,14 +52,14 @@ def _wheel(curve, start_speed, distance, decel, end_speed=0.0, seconds=3.0):
         pwm = curve.pwm(255, distance - pos, speed, decel, end_speed)
         if pwm is None:
             break
-        steady = max(0.0, abs(pwm) - curve.min_pwm) / curve.pwm_per_rad_s
+        steady = max(0.0, abs(pwm) - curve.offset_pwm) / curve.pwm_per_rad_s
         speed += (math.copysign(steady, pwm) - speed) * dt / lag
         pos += speed * dt
         trace.append((distance - pos, speed))
     return distance - pos, speed, trace
 
 
-CURVE = dict(min_pwm=22, pwm_per_rad_s=2.6, speed_kp=4.0, brake_pwm=35.0,
+CURVE = dict(offset_pwm=9.0, pwm_per_rad_s=2.49, speed_kp=4.0, brake_pwm=35.0,
              tolerance_rad=0.05, stopped_rad_s=1.0)
 
 
@@ -79,6 +79,22 @@ def test_the_braking_curve_reaches_an_end_speed_without_stopping():
     left, speed, _ = _wheel(curve, start_speed=25.0, distance=8.0, decel=100.0,
                             end_speed=10.0, seconds=0.4)
     assert left < 0 and speed == pytest.approx(10.0, abs=2.0)  # on past the mark at speed
+
+
+def test_the_braking_curve_leads_a_lagging_wheel_onto_its_end_speed():
+    """A wheel LAG_S behind its PWM brakes along the curve that much behind it: aimed
+    lower by the lag times the curve's deceleration, it crosses the mark at the end
+    speed; aimed at the curve itself, the speed feedback alone is left to pull it down
+    and it crosses the mark fast."""
+    lag = 0.04  # _wheel's
+    crossings = {}
+    for lag_s in (0.0, lag):
+        curve = BrakingCurve(**CURVE, lag_s=lag_s)
+        _, _, trace = _wheel(curve, start_speed=40.0, distance=6.0, decel=150.0,
+                             end_speed=20.0, seconds=0.5)
+        crossings[lag_s] = next(w for d, w in trace if d <= 0)
+    assert crossings[lag] == pytest.approx(20.0, rel=0.05)
+    assert crossings[0.0] > 1.1 * 20.0
 
 
 def test_braking_is_no_harder_than_brake_pwm_below_the_back_emf():

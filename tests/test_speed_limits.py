@@ -6,6 +6,7 @@ the PIDs headroom below the top speed."""
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 from helpers import open_maze
 
@@ -22,6 +23,8 @@ SLIP_FREE = 0.003
 """Encoders within 0.3% of the true distance: no slip (the rolling radius is
 calibrated, the rest is the counts' quantisation)."""
 SLIPPING = 0.01
+LAG_STEP_PWM = 130
+"""A PWM step the tyres hold from rest."""
 
 
 def _mouse(scale: str) -> tuple[Simulator, FirmwareConfig]:
@@ -58,6 +61,41 @@ def test_the_top_speed_the_firmware_is_given_is_what_drive_measures(scale):
     # the speedrun cruises below it, with room to steer
     cruise = config.speedrun_profile().cruise_mps
     assert 0.5 * measured < cruise < 0.9 * measured
+
+
+@pytest.mark.parametrize("scale", ["classic", "halfsize"])
+def test_the_motor_calibration_gives_the_wheel_speeds_drive_measures(scale):
+    """The firmware's PWM to speed line (``speed_offset_pwm``, ``pwm_per_wheel_rad_s``)
+    is the one the mouse holds at steady PWMs, from a crawl to full PWM, and so is the
+    time the mouse takes to follow a PWM step (``Geometry.motor_lag_s``)."""
+    _, config = _mouse(scale)
+    size = 16 if scale == "classic" else 32
+    for pwm in (30, 70, 130, 200, PWM_MAX):
+        log = drive(open_maze(size, size), (pwm, pwm), 0.8,
+                    SimConfig(motor_mismatch=0.0, scale=scale))
+        steady = round(STEADY_S / log["control_period_s"])
+        measured = sum(sum(w) / 2 for w in log["wheel_speed_rad_s"][-steady:]) / steady
+        assert config.wheel_speed_at(pwm) == pytest.approx(measured, rel=0.03), pwm
+        assert config.pwm_for_speed(measured * config.geometry.wheel_radius_m) == \
+            pytest.approx(pwm, abs=2)
+    # the time constant: 63% of a step's steady speed reached in motor_lag_s (the
+    # mouse's own speed, from rest, at a PWM whose start does not slip)
+    log = drive(open_maze(size, size), (LAG_STEP_PWM, LAG_STEP_PWM), 0.8,
+                SimConfig(motor_mismatch=0.0, scale=scale))
+    dt, pose = log["control_period_s"], log["pose"]
+    speeds = [math.hypot(b[0] - a[0], b[1] - a[1]) / dt for a, b in zip(pose, pose[1:])]
+    steady_speed = sum(speeds[-steady:]) / steady
+    reached = next(k for k, v in enumerate(speeds) if v >= (1 - math.exp(-1)) * steady_speed)
+    assert (reached + 1) * dt == pytest.approx(config.geometry.motor_lag_s, rel=0.15)
+    # and turning in place, the wheels' difference: its yaw rate's 63% in turn_lag_s
+    log = drive(open_maze(size, size), (-LAG_STEP_PWM, LAG_STEP_PWM), 0.8,
+                SimConfig(motor_mismatch=0.0, scale=scale))
+    yaw = np.unwrap([p[2] for p in log["pose"]])
+    rates = np.diff(yaw) / dt
+    steady_rate = rates[-steady:].mean()
+    reached = next(k for k, v in enumerate(rates) if v >= (1 - math.exp(-1)) * steady_rate)
+    assert (reached + 1) * dt == pytest.approx(config.geometry.turn_lag_s, rel=0.15)
+    assert config.geometry.turn_lag_s < config.geometry.motor_lag_s
 
 
 @pytest.mark.parametrize("scale", ["classic", "halfsize"])

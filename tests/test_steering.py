@@ -1,7 +1,7 @@
 """Steering on a straight: the wall-centering PID and the encoder PID."""
 
 import pytest
-from kinematic import KinematicMouse, geometry
+from kinematic import KinematicMouse, firmware_config, geometry
 
 from controllers.config import FirmwareConfig
 from controllers.firmware import MouseFirmware
@@ -110,7 +110,7 @@ def test_where_the_side_walls_end_the_mouse_straightens_up():
         return boundary or (c == (1, 0) and d == WEST)
 
     maze = Maze.from_cell_walls(width, height, walls, start=(1, 0), goals=((1, height - 1),))
-    firmware = MouseFirmware(FirmwareConfig(geometry=geometry(maze)))
+    firmware = MouseFirmware(firmware_config(maze))
     cell = geometry(maze).cell_m
     mouse = KinematicMouse(maze)
     mouse.x = 1.5 * cell + 0.015  # 15 mm right of the centre line: the wall PID turns it left
