@@ -285,23 +285,32 @@ BUDGET_SPARE_S = 10.0
 """Seconds kept in hand when the return and the speedrun are budgeted."""
 FIRST_SPIN_GUESS_S = 1.0
 """An in-place turn's time before the first one has been timed (s)."""
-SPEEDRUN_TOP_SPEED_SHARE = 0.68
+SPEEDRUN_TOP_SPEED_SHARE = 0.82
 """The speedrun cruises at this share of the mouse's top speed (Geometry.top_speed_mps):
 the rest is headroom for the PIDs to steer with, and for a battery that sags under load
 (the contest world's 0.3 Ohm: some tenths of a volt of 7.4 under a hard start). The
-wall centering sets it: its side rangings come every 25 ms, 34 mm apart at 1.35 m/s, so
-it lags further behind the wall the faster the mouse goes (japan2016-ef, contest world,
-seed 1: at 1.35 m/s a heading 7 degrees off out of a turn took the mouse into the wall
-along a straight; at 1.07 m/s, 68%, it raced)."""
-SPEEDRUN_GRIP_SHARE = 0.2
+wall centering sets it: its side rangings come every 25 ms, 32 mm apart at 1.3 m/s, so
+it lags further behind the wall the faster the mouse goes (BENCHMARKS.md, "Speedrun
+alone": 1.3 m/s on the classic mouse raced every maze of the contest world)."""
+SPEEDRUN_GRIP_SHARE = 0.38
 """The speedrun accelerates and brakes at this share of what the tyres hold
 (Geometry.traction_mps2, on the nominal floor). The PWM ramp leads the wheels by the
-motors' lag (a ramp of 1,800 PWM per second already makes the encoders over-count: 0.7%
-on the classic mouse, a full-PWM start 3.8%: models/README.md); a floor panel may hold
-a fifth less (the contest world's floor_friction_spread); and a tyre that slips more
-than the other makes the encoders see a turn the mouse did not make, which the encoder
-PID then steers into (a 5x3 generated maze, 7, contest world: at a third of the grip
-14 degrees off in 0.3 s out of the start, into the wall)."""
+motors' lag, yet the encoders count the ramp's distance within 0.2% (a full-PWM start
+over-counts beyond 1%: tests/test_speed_limits.py); a floor panel may hold a fifth
+less (the contest world's floor_friction_spread); and a tyre that slips more than the
+other makes the encoders see a turn the mouse did not make, which the encoder PID then
+steers into."""
+SPEEDRUN_TURN_SPEED_SHARE = 0.33
+"""Unset, the speedrun's smooth turns are entered at this share of the mouse's top
+speed: 0.52 m/s on the classic mouse, 6.4 m/s² at a 0.3-cell turn's tightest. A turn's
+length and the motors' lag both scale with the mouse, so the same share suits the
+half-size mouse (0.26 m/s, 3.2 m/s²), which the grip would let go far harder: what
+holds the turn is how far its wheels' difference lags behind the profile (at 0.39 of
+the top speed, 9 m/s², 3 of the 346 classic speedruns of the contest world CRASHED; at
+0.345, 7 m/s², expo93's touched a wall once; the half-size mouse at 0.56 CRASHED in
+two of ten). Never above SPEEDRUN_TURN_GRIP_SHARE of the grip."""
+SPEEDRUN_TURN_GRIP_SHARE = 0.7
+"""The speedrun's smooth turns ask at most this share of the tyres' grip sideways."""
 STAIRCASE_STEP_CELLS = 1
 """A speedrun straight of at most this many cells between two smooth turns is a step of
 a staircase, driven as the search drives it: the search's speed and ramps, the wall PID
@@ -420,7 +429,7 @@ class FirmwareConfig:
     acceleration's default."""
     speedrun_turn_lateral_mps2: float | None = None
     """SPEEDRUN smooth turns at the speed that gives this lateral acceleration (m/s²) at
-    their tightest; unset: at the search's turn speed (``search_turn_pwm``)."""
+    their tightest; unset: at SPEEDRUN_TURN_SPEED_SHARE of the mouse's top speed."""
     search_known_speed_mps: float | None = None
     """DRIVE speed (m/s), up the speedrun's ramp, through a known run: the cells ahead
     the plan goes straight through, each visited with every wall known (at least
@@ -550,11 +559,18 @@ class FirmwareConfig:
 
     def speedrun_turn_pwm(self, peak_curvature: float) -> int:
         """The PWM the speedrun's smooth turns, of ``peak_curvature`` (1/m) at their
-        tightest, are entered at: ``speedrun_turn_lateral_mps2``'s speed, or the
-        search's."""
-        if self.speedrun_turn_lateral_mps2 is None or peak_curvature <= 0:
+        tightest, are entered at: ``speedrun_turn_lateral_mps2``'s speed, unset
+        SPEEDRUN_TURN_SPEED_SHARE of the top speed, within SPEEDRUN_TURN_GRIP_SHARE of
+        the grip (the search's turn PWM for turns in place)."""
+        if peak_curvature <= 0:
             return self.search_turn_pwm
-        speed = math.sqrt(self.speedrun_turn_lateral_mps2 / peak_curvature)
+        g = self.geometry
+        if self.speedrun_turn_lateral_mps2 is None:
+            grip = SPEEDRUN_TURN_GRIP_SHARE * g.traction_mps2
+            speed = min(SPEEDRUN_TURN_SPEED_SHARE * g.top_speed_mps,
+                        math.sqrt(grip / peak_curvature))
+        else:
+            speed = math.sqrt(self.speedrun_turn_lateral_mps2 / peak_curvature)
         return max(self.min_pwm + 1, self.pwm_for_speed(speed))
 
     def known_run_pwm(self) -> int | None:
@@ -610,8 +626,8 @@ class HalfSizeFirmware:
     wheel speeds, so the heading would have to turn twice as fast through the same
     motor lag."""
     speedrun_turn_lateral_mps2: float | None = None
-    """Its speedrun's smooth turns, as [firmware]'s (unset: at its search's turn speed),
-    its own for the same reason."""
+    """Its speedrun's smooth turns, as [firmware]'s (unset: at the same share of its top
+    speed, SPEEDRUN_TURN_SPEED_SHARE), its own for the same reason."""
     search_known_speed_mps: float | None = None
     """Its search's speed through a known run, as [firmware]'s (unset: at its search's
     speed throughout)."""

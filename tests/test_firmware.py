@@ -1329,7 +1329,7 @@ def test_a_staircase_is_raced_on_its_walls_whatever_the_turns_leave_of_the_headi
     """A staircase of one-cell steps, each turn slipping 0.3% of its angle anticlockwise
     whichever way it turns, more than a step's walls can fit: the speedrun drives its
     steps as the search does, steered on the walls with the front wall placing each
-    turn, and keeps within 20 mm of the centre line on every step (17 mm at worst, out
+    turn, and keeps within 20 mm of the centre line on every step (19 mm at worst, out
     of a turn that the heading left some degrees off). Steered through the heading at
     the speedrun's ramps, as its longer straights are, it was 46 mm off on a step."""
     cells = staircase(7)

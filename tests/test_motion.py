@@ -7,7 +7,14 @@ import pytest
 from helpers import open_maze
 from kinematic import CELL, TRACK, KinematicMouse, firmware_config
 
-from controllers.config import ARC_HELD_FACTOR, ARC_MAX_LENGTHS, BACK_OFF_MAX_S, FirmwareConfig
+from controllers.config import (
+    ARC_HELD_FACTOR,
+    ARC_MAX_LENGTHS,
+    BACK_OFF_MAX_S,
+    SPEEDRUN_TURN_GRIP_SHARE,
+    SPEEDRUN_TURN_SPEED_SHARE,
+    FirmwareConfig,
+)
 from controllers.hal import Command
 from controllers.motion import BackOff, Celebration, Motion, SmoothTurn, Spin, Straight
 from controllers.odometry import Odometry
@@ -105,7 +112,8 @@ def test_a_smooth_turn_at_speed_ends_on_the_new_centre_line():
 def test_a_speedrun_turn_is_entered_at_the_speed_of_its_lateral_acceleration(lateral_mps2):
     """``speedrun_turn_lateral_mps2``: a straight at speed brakes to the turn's speed,
     which at the profile's tightest curvature gives that lateral acceleration; unset,
-    to the search's turn speed. Either way the turn ends on the new centre line."""
+    to SPEEDRUN_TURN_SPEED_SHARE of the top speed (within SPEEDRUN_TURN_GRIP_SHARE of
+    the grip). Either way the turn ends on the new centre line."""
     layers = Layers(open_maze(3, 4), speedrun_turn_lateral_mps2=lateral_mps2)
     config, motion = layers.config, layers.motion
     turn_pwm = motion.race_turn_pwm
@@ -118,16 +126,18 @@ def test_a_speedrun_turn_is_entered_at_the_speed_of_its_lateral_acceleration(lat
         layers.step()
     per_pwm = config.geometry.wheel_radius_m / config.pwm_per_wheel_rad_s
     asked = config.wheel_speed_at(turn_pwm) * config.geometry.wheel_radius_m
+    peak, g = motion.arc_profile.peak_curvature, config.geometry
     if lateral_mps2 is None:
-        assert turn_pwm == config.search_turn_pwm
-    else:  # within a PWM count of the speed that turns at that lateral acceleration
-        speed = math.sqrt(lateral_mps2 / motion.arc_profile.peak_curvature)
-        assert abs(asked - speed) <= per_pwm
-        assert turn_pwm > config.search_turn_pwm
+        speed = min(SPEEDRUN_TURN_SPEED_SHARE * g.top_speed_mps,
+                    math.sqrt(SPEEDRUN_TURN_GRIP_SHARE * g.traction_mps2 / peak))
+    else:  # the speed that turns at that lateral acceleration
+        speed = math.sqrt(lateral_mps2 / peak)
+    assert abs(asked - speed) <= per_pwm  # within a PWM count
+    assert turn_pwm > config.search_turn_pwm
     assert entered == pytest.approx(asked, rel=0.15)  # braked to it by the turn's start
-    # two cells north, round the corner, a cell east; the faster turn lags its profile
-    # more and swings wider (6 mm at 5 m/s², with no wall here to centre on after it)
-    off = 0.004 if lateral_mps2 is None else 0.010
+    # two cells north, round the corner, a cell east; a turn at speed lags its profile and
+    # swings wide (5 to 6 mm here, with no wall to centre on after it)
+    off = 0.010
     assert layers.odometry.heading == 1
     assert layers.mouse.x == pytest.approx(1.5 * CELL, abs=off)
     assert layers.mouse.y == pytest.approx(2.5 * CELL, abs=off)

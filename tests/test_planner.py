@@ -76,16 +76,16 @@ def test_the_speedrun_is_straights_into_smooth_turns():
     assert first.end_m == pytest.approx(2 * 0.18) and first.into_turn and not first.search
     assert turn.turn == 1  # right, from north to east
     assert last.end_m == pytest.approx(0.18) and not last.into_turn
-    # cruising at 68% of the 1.58 m/s top speed on 16 mm wheels: 67.2 rad/s, at 2.49 PWM
-    # per rad/s above the speed line's 9; ramping and braking at a fifth of the tyres'
+    # cruising at 82% of the 1.58 m/s top speed on 16 mm wheels: 81.0 rad/s, at 2.49 PWM
+    # per rad/s above the speed line's 9; ramping and braking at 38% of the tyres'
     # 13.2 m/s²
-    assert first.max_pwm == round(9 + 2.49 * 0.68 * 1.58 / 0.016) == 176
-    assert first.accel == pytest.approx(2.49 * 0.2 * 13.2 / 0.016)
-    assert first.decel_mps2 == last.decel_mps2 == pytest.approx(0.2 * 13.2)
+    assert first.max_pwm == round(9 + 2.49 * 0.82 * 1.58 / 0.016) == 211
+    assert first.accel == pytest.approx(2.49 * 0.38 * 13.2 / 0.016)
+    assert first.decel_mps2 == last.decel_mps2 == pytest.approx(0.38 * 13.2)
     p, _, _ = planner(top_speed_mps=1.0, traction_mps2=6.0)  # another mouse's limits
     slower = p.speedrun_moves(L_PATH)[0]
-    assert slower.max_pwm == round(9 + 2.49 * 0.68 * 1.0 / 0.016)
-    assert slower.decel_mps2 == pytest.approx(0.2 * 6.0)
+    assert slower.max_pwm == round(9 + 2.49 * 0.82 * 1.0 / 0.016)
+    assert slower.decel_mps2 == pytest.approx(0.38 * 6.0)
 
 
 def test_speedrun_speeds_set_in_si_units_are_driven_as_set():
@@ -204,13 +204,13 @@ def test_a_speedrun_straight_through_open_cells_cruises_at_the_search_speed():
     assert capped.max_pwm == FirmwareConfig().base_pwm
     walls.set_wall((1, 2), EAST, True)
     assert walls.open_stretch((1, 0), NORTH, 4) == 2
-    assert p.speedrun_moves(path)[0].max_pwm == 176
+    assert p.speedrun_moves(path)[0].max_pwm == 211
     assert p.budget.speedrun_estimate(path) < capped_s
     g, gyro_walls, _ = planner(start=(1, 0), has_gyro=True)
     for y in range(5):
         gyro_walls.set_wall((1, y), EAST, False)
         gyro_walls.set_wall((1, y), WEST, False)
-    assert g.speedrun_moves(path)[0].max_pwm == 176
+    assert g.speedrun_moves(path)[0].max_pwm == 211
 
 
 def test_a_staircase_steps_are_driven_as_the_search_drives_them():
@@ -227,12 +227,12 @@ def test_a_staircase_steps_are_driven_as_the_search_drives_them():
         assert (step.max_pwm, step.accel, step.decel_mps2) == (
             config.base_pwm, config.accel_pwm_per_s, None)
         assert step.into_turn and not step.by_heading
-    assert first.by_heading and last.by_heading and first.max_pwm == last.max_pwm == 176
+    assert first.by_heading and last.by_heading and first.max_pwm == last.max_pwm == 211
     # a two-cell run between turns is no step
     p, _, _ = planner()
     longer = [(0, 0), (0, 1), (1, 1), (2, 1), (2, 2)]
     middle = [m for m in p.speedrun_moves(longer) if isinstance(m, Straight)][1]
-    assert middle.by_heading and middle.max_pwm == 176
+    assert middle.by_heading and middle.max_pwm == 211
 
 
 def test_a_known_run_is_the_visited_cells_the_plan_goes_straight_through():
