@@ -136,7 +136,7 @@ def test_a_speedrun_turn_is_entered_at_the_speed_of_its_lateral_acceleration(lat
     assert turn_pwm > config.search_turn_pwm
     assert entered == pytest.approx(asked, rel=0.15)  # braked to it by the turn's start
     # two cells north, round the corner, a cell east; a turn at speed lags its profile and
-    # swings wide (5 to 6 mm here, with no wall to centre on after it)
+    # swings wide (up to 6 mm here, with no wall to centre on after it)
     off = 0.010
     assert layers.odometry.heading == 1
     assert layers.mouse.x == pytest.approx(1.5 * CELL, abs=off)
